@@ -1,0 +1,112 @@
+"""Private helpers that turn user input into checked numpy arrays.
+
+Each helper raises the error class it is given, with a message naming the
+argument, what was received and what was expected.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+import numpy as np
+
+from .errors import AeroftcError
+
+
+def finite_matrix(
+    value: object,
+    name: str,
+    *,
+    error: type[AeroftcError],
+    shape: tuple[int | None, int | None] | None = None,
+    where: str = "",
+) -> np.ndarray:
+    """Return ``value`` as a finite 2-D float array, or raise ``error``."""
+    prefix = f"{where}: " if where else ""
+    try:
+        arr = np.array(value, dtype=float)
+    except (TypeError, ValueError) as exc:
+        raise error(
+            f"{prefix}{name} must be a 2-D array of numbers; could not convert it ({exc})"
+        ) from None
+    if arr.ndim == 1 and shape is not None and shape[0] == 1:
+        arr = arr[None, :]
+    if arr.ndim != 2:
+        raise error(f"{prefix}{name} must be a 2-D array (rows x columns); got {arr.ndim}-D "
+                    f"with shape {arr.shape}")
+    if shape is not None:
+        for axis, (want, got) in enumerate(zip(shape, arr.shape, strict=True)):
+            if want is not None and want != got:
+                kind = "rows" if axis == 0 else "columns"
+                raise error(
+                    f"{prefix}{name} has shape {arr.shape}; expected {want} {kind} "
+                    f"(shape {tuple('any' if s is None else s for s in shape)})"
+                )
+    bad = ~np.isfinite(arr)
+    if bad.any():
+        i, j = np.argwhere(bad)[0]
+        raise error(
+            f"{prefix}{name} has a non-finite entry {arr[i, j]!r} at row {i}, column {j}; "
+            "every entry must be a finite number"
+        )
+    return arr
+
+
+def finite_vector(
+    value: object,
+    name: str,
+    *,
+    error: type[AeroftcError],
+    size: int | None = None,
+    where: str = "",
+    allow_inf: bool = False,
+) -> np.ndarray:
+    """Return ``value`` as a 1-D float array (finite unless ``allow_inf``)."""
+    prefix = f"{where}: " if where else ""
+    try:
+        arr = np.array(value, dtype=float)
+    except (TypeError, ValueError) as exc:
+        raise error(f"{prefix}{name} must be a list of numbers; could not convert it ({exc})") \
+            from None
+    if arr.ndim == 0:
+        arr = arr[None]
+    if arr.ndim != 1:
+        raise error(f"{prefix}{name} must be 1-D; got shape {arr.shape}")
+    if size is not None and arr.size != size:
+        raise error(f"{prefix}{name} has {arr.size} entries; expected {size}")
+    bad = np.isnan(arr) if allow_inf else ~np.isfinite(arr)
+    if bad.any():
+        k = int(np.argmax(bad))
+        raise error(f"{prefix}{name} has a non-finite entry {arr[k]!r} at position {k}; "
+                    "entries must be finite numbers")
+    return arr
+
+
+def unique_names(
+    names: Sequence[object] | None,
+    count: int,
+    what: str,
+    default_prefix: str,
+    *,
+    error: type[AeroftcError],
+    where: str = "",
+) -> tuple[str, ...]:
+    """Validate a list of ``count`` unique non-empty names (or make defaults)."""
+    prefix = f"{where}: " if where else ""
+    if names is None:
+        return tuple(f"{default_prefix}{k}" for k in range(count))
+    if isinstance(names, str):
+        raise error(f"{prefix}{what} must be a list of strings, not the single string {names!r}")
+    out = tuple(names)
+    if len(out) != count:
+        raise error(f"{prefix}{what} has {len(out)} names; expected {count}")
+    for k, n in enumerate(out):
+        if not isinstance(n, str) or not n.strip():
+            raise error(f"{prefix}{what}[{k}] is {n!r}; expected a non-empty string")
+    seen: dict[str, int] = {}
+    for k, n in enumerate(out):
+        if n in seen:
+            raise error(f"{prefix}{what} has the duplicate name {n!r} at positions "
+                        f"{seen[n]} and {k}; names must be unique")
+        seen[n] = k
+    return out

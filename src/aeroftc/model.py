@@ -1,0 +1,381 @@
+"""Aircraft linear models: the :class:`Aircraft` record, TOML files, the built-in airliner.
+
+An aircraft is the linear model of paper 1, eq. (1),
+
+    x' = A x + B u,    y = C x + D u,
+
+with ``m`` states, ``n`` control surfaces (the columns of ``B``), the position
+limits of every surface in degrees and, optionally, rate limits (deg/s) and
+first-order actuator time constants (s).
+
+File format (TOML)::
+
+    name = "my aircraft"
+    source = "where the numbers come from"
+    states = ["V", "alpha", ...]            # m names
+    surfaces = ["elevator", ...]            # n names
+    outputs = ["alpha", ...]                # optional, one per row of C
+    A = [[...], ...]                        # m x m
+    B = [[...], ...]                        # m x n
+    C = [[...], ...]                        # optional (default: identity, y = x)
+    D = [[...], ...]                        # optional (default: zeros)
+
+    [limits_deg]                            # optional per surface: [lower, upper]
+    elevator = [-27.0, 22.0]                # (a surface not listed is unlimited)
+
+    [rate_limits_deg_s]                     # optional per surface
+    elevator = 60.0
+
+    [actuator_time_constants_s]             # optional per surface (0 = ideal actuator)
+    elevator = 0.05
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import tempfile
+import tomllib
+from dataclasses import dataclass, field
+from importlib import resources
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from ._validation import finite_matrix, finite_vector, unique_names
+from .errors import ModelError
+
+__all__ = ["Aircraft", "airliner", "load_model", "save_model"]
+
+
+def _frozen(a: np.ndarray) -> np.ndarray:
+    a = np.array(a, dtype=float)
+    a.setflags(write=False)
+    return a
+
+
+@dataclass(frozen=True, eq=False)
+class Aircraft:
+    """A linear aircraft model with named states and control surfaces.
+
+    Parameters
+    ----------
+    A : array_like, shape (m, m)
+        State matrix of paper 1, eq. (1).
+    B : array_like, shape (m, n)
+        Control effectiveness matrix (one column per surface).
+    C, D : array_like, optional
+        Output equation ``y = C x + D u``; default ``C = I``, ``D = 0``.
+    states, surfaces, outputs : sequence of str, optional
+        Unique names; defaults ``x0..``, ``u0..``, and the state names when ``C = I``.
+    lower_deg, upper_deg : array_like, shape (n,), optional
+        Surface position limits in degrees (``-inf``/``inf`` = unlimited); each
+        lower limit must lie strictly below its upper limit.
+    rate_limits_deg_s : array_like, shape (n,), optional
+        Surface rate limits in deg/s (``inf`` = none); positive.
+    time_constants_s : array_like, shape (n,), optional
+        First-order actuator time constants in s (0 = ideal actuator).
+    name, source : str
+        A label and a note on where the numbers come from.
+
+    Examples
+    --------
+    >>> import aeroftc
+    >>> ac = aeroftc.airliner()
+    >>> ac.n_states, ac.n_surfaces
+    (8, 8)
+    >>> ac.limits_of("stabilizer")
+    (-12.0, 5.0)
+    """
+
+    A: np.ndarray
+    B: np.ndarray
+    C: np.ndarray | None = None
+    D: np.ndarray | None = None
+    states: tuple[str, ...] | None = None
+    surfaces: tuple[str, ...] | None = None
+    outputs: tuple[str, ...] | None = None
+    lower_deg: np.ndarray | None = None
+    upper_deg: np.ndarray | None = None
+    rate_limits_deg_s: np.ndarray | None = None
+    time_constants_s: np.ndarray | None = None
+    name: str = "aircraft"
+    source: str = ""
+    _where: str = field(default="", repr=False, compare=False)
+
+    def __post_init__(self) -> None:
+        w = self._where
+        A = finite_matrix(self.A, "A", error=ModelError, where=w)
+        m = A.shape[0]
+        if A.shape != (m, m):
+            raise ModelError(f"{w + ': ' if w else ''}A must be square; got shape {A.shape}")
+        B = finite_matrix(self.B, "B", error=ModelError, shape=(m, None), where=w)
+        n = B.shape[1]
+        if n == 0:
+            raise ModelError(f"{w + ': ' if w else ''}B has no columns; expected one per surface")
+        C = np.eye(m) if self.C is None else finite_matrix(
+            self.C, "C", error=ModelError, shape=(None, m), where=w)
+        p = C.shape[0]
+        D = np.zeros((p, n)) if self.D is None else finite_matrix(
+            self.D, "D", error=ModelError, shape=(p, n), where=w)
+        states = unique_names(self.states, m, "states", "x", error=ModelError, where=w)
+        surfaces = unique_names(self.surfaces, n, "surfaces", "u", error=ModelError, where=w)
+        if self.outputs is None and self.C is None:
+            outputs = states
+        else:
+            outputs = unique_names(self.outputs, p, "outputs", "y", error=ModelError, where=w)
+        lo = np.full(n, -np.inf) if self.lower_deg is None else finite_vector(
+            self.lower_deg, "lower_deg", error=ModelError, size=n, where=w, allow_inf=True)
+        hi = np.full(n, np.inf) if self.upper_deg is None else finite_vector(
+            self.upper_deg, "upper_deg", error=ModelError, size=n, where=w, allow_inf=True)
+        for k in range(n):
+            if not lo[k] < hi[k]:
+                raise ModelError(
+                    f"{w + ': ' if w else ''}limits of surface {surfaces[k]!r}: lower {lo[k]:g} deg "
+                    f"is not below upper {hi[k]:g} deg; expected lower < upper")
+            if lo[k] > 0 or hi[k] < 0:
+                raise ModelError(
+                    f"{w + ': ' if w else ''}limits of surface {surfaces[k]!r} are "
+                    f"[{lo[k]:g}, {hi[k]:g}] deg, which excludes 0 (trim); deflections are "
+                    "increments about trim, so the range must contain 0")
+        rate = None
+        if self.rate_limits_deg_s is not None:
+            rate = finite_vector(self.rate_limits_deg_s, "rate_limits_deg_s", error=ModelError,
+                                 size=n, where=w, allow_inf=True)
+            if (rate <= 0).any():
+                k = int(np.argmax(rate <= 0))
+                raise ModelError(f"{w + ': ' if w else ''}rate limit of surface "
+                                 f"{surfaces[k]!r} is {rate[k]:g} deg/s; expected > 0 "
+                                 "(use inf for no rate limit)")
+        tau = None
+        if self.time_constants_s is not None:
+            tau = finite_vector(self.time_constants_s, "time_constants_s", error=ModelError,
+                                size=n, where=w)
+            if (tau < 0).any():
+                k = int(np.argmax(tau < 0))
+                raise ModelError(f"{w + ': ' if w else ''}actuator time constant of surface "
+                                 f"{surfaces[k]!r} is {tau[k]:g} s; expected >= 0")
+        for attr, val in (("A", A), ("B", B), ("C", C), ("D", D), ("lower_deg", lo),
+                          ("upper_deg", hi)):
+            object.__setattr__(self, attr, _frozen(val))
+        object.__setattr__(self, "rate_limits_deg_s", None if rate is None else _frozen(rate))
+        object.__setattr__(self, "time_constants_s", None if tau is None else _frozen(tau))
+        object.__setattr__(self, "states", states)
+        object.__setattr__(self, "surfaces", surfaces)
+        object.__setattr__(self, "outputs", outputs)
+        if not isinstance(self.name, str):
+            raise ModelError(f"{w + ': ' if w else ''}name must be a string; got {self.name!r}")
+
+    # -- sizes and look-ups -------------------------------------------------
+    @property
+    def n_states(self) -> int:
+        """Number of states ``m``."""
+        return int(self.A.shape[0])
+
+    @property
+    def n_surfaces(self) -> int:
+        """Number of control surfaces ``n`` (columns of B)."""
+        return int(self.B.shape[1])
+
+    @property
+    def n_outputs(self) -> int:
+        """Number of outputs (rows of C)."""
+        return int(self.C.shape[0])  # type: ignore[union-attr]
+
+    def surface_index(self, name: str) -> int:
+        """Index of surface ``name``; :class:`ModelError` listing the known names otherwise."""
+        try:
+            return self.surfaces.index(name)  # type: ignore[union-attr]
+        except ValueError:
+            raise ModelError(f"unknown surface {name!r} in model {self.name!r}; known surfaces: "
+                             f"{', '.join(self.surfaces)}") from None  # type: ignore[arg-type]
+
+    def state_index(self, name: str) -> int:
+        """Index of state ``name``; :class:`ModelError` listing the known names otherwise."""
+        try:
+            return self.states.index(name)  # type: ignore[union-attr]
+        except ValueError:
+            raise ModelError(f"unknown state {name!r} in model {self.name!r}; known states: "
+                             f"{', '.join(self.states)}") from None  # type: ignore[arg-type]
+
+    def limits_of(self, surface: str) -> tuple[float, float]:
+        """Position limits ``(lower, upper)`` of one surface, in degrees."""
+        k = self.surface_index(surface)
+        return float(self.lower_deg[k]), float(self.upper_deg[k])  # type: ignore[index]
+
+    @property
+    def limits_deg(self) -> tuple[np.ndarray, np.ndarray]:
+        """``(lower, upper)`` position limits of every surface, in degrees."""
+        return self.lower_deg, self.upper_deg  # type: ignore[return-value]
+
+    # -- conversions ---------------------------------------------------------
+    def to_statespace(self) -> Any:
+        """The model as a python-control ``StateSpace`` with named signals."""
+        import control
+
+        return control.ss(self.A, self.B, self.C, self.D, states=list(self.states),
+                          inputs=list(self.surfaces), outputs=list(self.outputs),
+                          name=self.name)
+
+    def to_dict(self) -> dict[str, Any]:
+        """A plain dictionary in the TOML file layout (see the module docstring)."""
+        d: dict[str, Any] = {"name": self.name, "source": self.source,
+                             "states": list(self.states), "surfaces": list(self.surfaces),
+                             "A": self.A.tolist(), "B": self.B.tolist()}
+        if not (self.C.shape == (self.n_states, self.n_states)
+                and np.array_equal(self.C, np.eye(self.n_states))
+                and tuple(self.outputs) == tuple(self.states)):
+            d["outputs"] = list(self.outputs)
+            d["C"] = self.C.tolist()
+        if np.any(self.D != 0):
+            d["D"] = self.D.tolist()
+        lims = {s: [float(lo), float(hi)] for s, lo, hi in
+                zip(self.surfaces, self.lower_deg, self.upper_deg, strict=True)
+                if math.isfinite(lo) or math.isfinite(hi)}
+        if lims:
+            d["limits_deg"] = {s: [_toml_float(v) for v in lh] for s, lh in lims.items()}
+        if self.rate_limits_deg_s is not None:
+            d["rate_limits_deg_s"] = {s: _toml_float(r) for s, r in
+                                      zip(self.surfaces, self.rate_limits_deg_s, strict=True)}
+        if self.time_constants_s is not None:
+            d["actuator_time_constants_s"] = {s: float(t) for s, t in
+                                              zip(self.surfaces, self.time_constants_s,
+                                                  strict=True)}
+        return d
+
+
+def _toml_float(v: float) -> float:
+    return float(v)  # tomllib reads inf/-inf; tomli_w writes them as inf/-inf
+
+
+_KNOWN_KEYS = {"name", "source", "states", "surfaces", "outputs", "A", "B", "C", "D",
+               "limits_deg", "rate_limits_deg_s", "actuator_time_constants_s"}
+
+
+def model_from_dict(data: dict[str, Any], *, where: str = "model") -> Aircraft:
+    """Build an :class:`Aircraft` from a dictionary in the TOML layout.
+
+    Raises :class:`ModelError` naming ``where`` (a file name), the field, what
+    was found and what was expected.
+    """
+    if not isinstance(data, dict):
+        raise ModelError(f"{where}: expected a table of model fields; got {type(data).__name__}")
+    unknown = sorted(set(data) - _KNOWN_KEYS)
+    if unknown:
+        raise ModelError(f"{where}: unknown field(s) {', '.join(map(repr, unknown))}; expected "
+                         f"only {', '.join(sorted(_KNOWN_KEYS))}")
+    for key in ("A", "B", "surfaces", "states"):
+        if key not in data:
+            raise ModelError(f"{where}: missing required field {key!r}")
+    surfaces = data["surfaces"]
+    if not isinstance(surfaces, list):
+        raise ModelError(f"{where}: field 'surfaces' must be a list of names; got {surfaces!r}")
+    n = len(surfaces)
+
+    def per_surface(key: str, default: float, pair: bool) -> np.ndarray | None:
+        table = data.get(key)
+        if table is None:
+            return None
+        if not isinstance(table, dict):
+            raise ModelError(f"{where}: field {key!r} must be a table keyed by surface name; "
+                             f"got {table!r}")
+        out = np.full((n, 2), [-np.inf, np.inf]) if pair else np.full(n, default)
+        for s, v in table.items():
+            if s not in surfaces:
+                raise ModelError(f"{where}: {key}.{s}: unknown surface {s!r}; known surfaces: "
+                                 f"{', '.join(map(str, surfaces))}")
+            k = surfaces.index(s)
+            if pair:
+                if (not isinstance(v, list) or len(v) != 2
+                        or not all(isinstance(x, int | float) for x in v)):
+                    raise ModelError(f"{where}: {key}.{s} is {v!r}; expected [lower, upper] "
+                                     "in degrees")
+                if any(math.isnan(float(x)) for x in v):
+                    raise ModelError(f"{where}: {key}.{s} is {v!r}; expected numbers, not nan")
+                out[k] = [float(v[0]), float(v[1])]
+            else:
+                if not isinstance(v, int | float) or math.isnan(float(v)):
+                    raise ModelError(f"{where}: {key}.{s} is {v!r}; expected a number")
+                out[k] = float(v)
+        return out
+
+    lims = per_surface("limits_deg", 0.0, True)
+    rates = per_surface("rate_limits_deg_s", np.inf, False)
+    taus = per_surface("actuator_time_constants_s", 0.0, False)
+    for key in ("name", "source"):
+        if key in data and not isinstance(data[key], str):
+            raise ModelError(f"{where}: field {key!r} must be a string; got {data[key]!r}")
+    return Aircraft(
+        A=data["A"], B=data["B"], C=data.get("C"), D=data.get("D"),
+        states=data["states"], surfaces=surfaces, outputs=data.get("outputs"),
+        lower_deg=None if lims is None else lims[:, 0],
+        upper_deg=None if lims is None else lims[:, 1],
+        rate_limits_deg_s=rates, time_constants_s=taus,
+        name=data.get("name", Path(where).stem), source=data.get("source", ""),
+        _where=where,
+    )
+
+
+def load_model(path: str | os.PathLike[str]) -> Aircraft:
+    """Load an aircraft model from a TOML file (layout in the module docstring).
+
+    Raises
+    ------
+    ModelError
+        The file is missing, is not valid TOML, or a field is missing, of the
+        wrong shape, non-finite, a duplicate name, an unknown surface, or a
+        lower limit not below the upper one.  The message names the file and field.
+    """
+    p = Path(path)
+    try:
+        text = p.read_bytes().decode("utf-8")
+    except FileNotFoundError:
+        raise ModelError(f"{p}: model file not found") from None
+    except (OSError, UnicodeDecodeError) as exc:
+        raise ModelError(f"{p}: cannot read the model file ({exc})") from None
+    try:
+        data = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        raise ModelError(f"{p}: not a valid TOML file ({exc})") from None
+    return model_from_dict(data, where=str(p))
+
+
+def save_model(model: Aircraft, path: str | os.PathLike[str], *, overwrite: bool = False) -> Path:
+    """Write ``model`` to a TOML file that :func:`load_model` reads back exactly.
+
+    The file is written atomically (a temporary file, then a rename).  An
+    existing file is kept unless ``overwrite=True``.
+    """
+    import tomli_w
+
+    p = Path(path)
+    if p.exists() and not overwrite:
+        raise ModelError(f"{p}: file exists; pass overwrite=True to replace it")
+    text = tomli_w.dumps(model.to_dict())
+    fd, tmp = tempfile.mkstemp(dir=p.parent if str(p.parent) else ".", prefix=f".{p.name}.")
+    try:
+        with os.fdopen(fd, "w", encoding="utf-8") as fh:
+            fh.write(text)
+        os.replace(tmp, p)
+    except BaseException:
+        if os.path.exists(tmp):
+            os.unlink(tmp)
+        raise
+    return p
+
+
+def airliner() -> Aircraft:
+    """Paper 1's example airliner, exactly as printed.
+
+    Eight states ``V, alpha, theta, omega_z, beta, omega_x, omega_y, gamma``;
+    eight surfaces ``elevator_left, elevator_right, stabilizer, rudder,
+    aileron_left, aileron_right, spoiler_left, spoiler_right`` with limits
+    (deg) elevators -27..22, stabilizer -12..5, rudder -27..27, ailerons
+    -27..15, spoilers 0..55 (Kulchak, Kosyanchuk, Zybin 2018, section "Example").
+    The matrices are kept as printed, including the last row of A
+    (``gamma' = omega_y - 0.1087 gamma``; see ``docs/papers.md``).
+    """
+    ref = resources.files("aeroftc").joinpath("data/airliner.toml")
+    data = tomllib.loads(ref.read_text(encoding="utf-8"))
+    return model_from_dict(data, where="aeroftc/data/airliner.toml")

@@ -1,0 +1,41 @@
+"""The README's quick start and every docstring example run as doctests."""
+
+from __future__ import annotations
+
+import doctest
+import importlib
+import pkgutil
+from pathlib import Path
+
+import pytest
+
+import aeroftc
+
+ROOT = Path(__file__).resolve().parents[1]
+MODULES = sorted(m.name for m in pkgutil.iter_modules(aeroftc.__path__, "aeroftc.")
+                 if m.name not in ("aeroftc.__main__",))
+
+
+def test_readme_quick_start() -> None:
+    res = doctest.testfile(str(ROOT / "README.md"), module_relative=False,
+                           optionflags=doctest.NORMALIZE_WHITESPACE)
+    assert res.attempted > 0
+    assert res.failed == 0
+
+
+@pytest.mark.parametrize("name", MODULES)
+def test_module_docstrings(name: str) -> None:
+    mod = importlib.import_module(name)
+    res = doctest.testmod(mod, optionflags=doctest.NORMALIZE_WHITESPACE)
+    assert res.failed == 0
+
+
+def test_ci_runs_the_readme_test_command() -> None:
+    text = (ROOT / "README.md").read_text()
+    assert "<!-- test-command -->" in text and "<!-- main-command -->" in text
+    assert "README.md" in (ROOT / ".ci" / "run").read_text()
+
+
+def test_public_api_is_explicit() -> None:
+    for name in aeroftc.__all__:
+        assert hasattr(aeroftc, name), name
