@@ -46,7 +46,7 @@ def finite_matrix(
     if bad.any():
         i, j = np.argwhere(bad)[0]
         raise error(
-            f"{prefix}{name} has a non-finite entry {arr[i, j]!r} at row {i}, column {j}; "
+            f"{prefix}{name} has a non-finite entry {float(arr[i, j])} at row {i}, column {j}; "
             "every entry must be a finite number"
         )
     return arr
@@ -77,7 +77,7 @@ def finite_vector(
     bad = np.isnan(arr) if allow_inf else ~np.isfinite(arr)
     if bad.any():
         k = int(np.argmax(bad))
-        raise error(f"{prefix}{name} has a non-finite entry {arr[k]!r} at position {k}; "
+        raise error(f"{prefix}{name} has a non-finite entry {float(arr[k])} at position {k}; "
                     "entries must be finite numbers")
     return arr
 

@@ -16,6 +16,7 @@ from typing import Annotated, Any, TypeVar
 
 import numpy as np
 import typer
+from rich import box
 from rich.console import Console
 from rich.table import Table
 
@@ -109,6 +110,8 @@ def fmt(x: float | None, digits: int = 5) -> str:
         return "inf" if x > 0 else "-inf"
     if isinstance(x, float) and math.isnan(x):
         return "—"
+    if x != 0 and abs(x) < 1e-3:
+        return f"{x:.1e}"
     return f"{x:.{digits}g}"
 
 
@@ -135,10 +138,10 @@ def reconfigure_cmd(
     if json_out:
         print_json(rec.to_dict())
         return
-    table = Table(title=f"{ac.name}: failed {rec.failure.label()} — rank(B_f) = {rec.rank}, "
+    table = Table(box=box.SIMPLE_HEAD, title=f"{ac.name}: failed {rec.failure.label()} — rank(B_f) = {rec.rank}, "
                         f"μ_max = {rec.mu_max:.5g}")
-    for col in ("ξ", "μ", "ε", "ρ_μ", "ρ_ε", "μ≤μmax", "need/lim", "in lims", "note"):
-        table.add_column(col, justify="right" if col not in ("note",) else "left")
+    for col in ("ξ", "μ = ‖K‖", "ε = ‖B−B_f H‖", "μ ≤ μ_max", "need/limit", "in limits", "note"):
+        table.add_column(col, justify="right" if col != "note" else "left", no_wrap=True)
     for s in rec.steps:
         wc = s.worst_case
         note = []
@@ -147,16 +150,16 @@ def reconfigure_cmd(
         if rec.selected is s:
             note.append("selected")
         table.add_row(
-            str(s.xi), fmt(s.mu), fmt(s.eps, 4), fmt(s.rho_mu, 4), fmt(s.rho_eps, 4),
+            str(s.xi), fmt(s.mu), fmt(s.eps, 3),
             "yes" if s.admissible else "no",
-            "—" if wc is None else fmt(wc.worst_ratio, 4),
+            "—" if wc is None else fmt(wc.worst_ratio, 3),
             "—" if wc is None else ("yes" if wc.within_limits else "no"),
             ", ".join(note))
     stdout.print(table)
     stdout.print(rec.reason, highlight=False)
     if rec.selected is not None:
         sel = rec.selected
-        hf = Table(title=f"H (ξ = {sel.xi}): row = surface, column k = channel k command",
+        hf = Table(box=box.SIMPLE_HEAD, title=f"H (ξ = {sel.xi}): row = surface, column k = channel k command",
                    caption="μ = ‖K‖_F (power), ε = ‖B − B_f H‖_F (error), need/lim = worst-case "
                            "deflection over the command envelope / limit")
         hf.add_column("surface")
