@@ -1,0 +1,608 @@
+"""Linear time-invariant systems: conversions and a fast MIMO frequency response.
+
+aeroftc's own state-space record :class:`StateSpaceData` (``A, B, C, D, dt``)
+is what the loop and the stability methods compute with.  :func:`as_state_space`
+turns python-control ``StateSpace`` / ``TransferFunction`` objects, numpy
+arrays (static gains) and scalars into it; :func:`frequency_response`
+evaluates ``G(jω) = C (jωI − A)⁻¹ B + D`` (or ``G(e^{jωT₀})`` for a discrete
+system) for many frequencies at once.
+
+The frequency response follows Laub's idea (the method of SLICOT ``TB05AD``
+that python-control calls one frequency at a time): ``A`` is reduced once to
+upper Hessenberg form ``H = Qᵀ A Q`` by orthogonal similarity, and then the
+Hessenberg systems ``(sI − H) X = Qᵀ B`` are solved for *all* frequencies
+together by Gaussian elimination with partial pivoting, vectorised over the
+frequency axis.  No eigen-decomposition is used, so defective or
+nearly-defective ``A`` (Jordan blocks, repeated integrators) is handled as
+accurately as any other matrix: Gaussian elimination with partial pivoting on a
+Hessenberg matrix is backward stable (growth factor at most ``n``).
+
+Also here: exact zero-order-hold discretisation (with fractional input delays,
+the modified z-transform), Padé approximations of a delay in state space, and
+series / parallel / diagonal connections.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+import scipy.linalg
+
+from ._validation import finite_matrix, finite_vector
+from .errors import LoopError
+
+__all__ = [
+    "StateSpaceData",
+    "as_state_space",
+    "frequency_response",
+    "pade_delay",
+    "sample_delay",
+    "zoh_discretize",
+    "series",
+    "block_diagonal",
+    "static_gain",
+]
+
+
+def _frozen(a: np.ndarray, dtype: type = float) -> np.ndarray:
+    a = np.array(a, dtype=dtype)
+    a.setflags(write=False)
+    return a
+
+
+@dataclass(frozen=True, eq=False)
+class StateSpaceData:
+    """A state-space system ``x' = A x + B u, y = C x + D u`` (or ``x[k+1] = …``).
+
+    Parameters
+    ----------
+    A, B, C, D : array_like
+        Real matrices of shapes (n, n), (n, m), (p, n), (p, m).  ``n`` may be 0
+        (a static gain ``D``).
+    dt : float or None
+        Sampling period T₀ in seconds of a discrete-time system; ``None`` for a
+        continuous-time system.
+
+    Examples
+    --------
+    >>> g = StateSpaceData([[-1.0]], [[1.0]], [[2.0]], [[0.0]])
+    >>> g.n_states, g.n_inputs, g.n_outputs, g.is_discrete
+    (1, 1, 1, False)
+    """
+
+    A: np.ndarray
+    B: np.ndarray
+    C: np.ndarray
+    D: np.ndarray
+    dt: float | None = None
+
+    def __post_init__(self) -> None:
+        D = finite_matrix(self.D, "D", error=LoopError, where="state-space system")
+        p, m = D.shape
+        A = np.array(self.A, dtype=float)
+        if A.size == 0:
+            A = np.zeros((0, 0))
+        A = finite_matrix(A.reshape(A.shape if A.ndim == 2 else (0, 0)), "A", error=LoopError,
+                          where="state-space system")
+        n = A.shape[0]
+        if A.shape != (n, n):
+            raise LoopError(f"state-space system: A has shape {A.shape}; expected a square "
+                            "matrix (n, n)")
+        B = np.array(self.B, dtype=float)
+        B = B.reshape(n, m) if B.size == 0 else B
+        B = finite_matrix(B, "B", error=LoopError, shape=(n, m), where="state-space system")
+        C = np.array(self.C, dtype=float)
+        C = C.reshape(p, n) if C.size == 0 else C
+        C = finite_matrix(C, "C", error=LoopError, shape=(p, n), where="state-space system")
+        dt = self.dt
+        if dt is not None:
+            if isinstance(dt, bool) or not isinstance(dt, int | float | np.floating | np.integer):
+                raise LoopError(f"state-space system: dt is {dt!r}; expected a positive "
+                                "sampling period in seconds, or None (continuous time)")
+            dt = float(dt)
+            if not (math.isfinite(dt) and dt > 0):
+                raise LoopError(f"state-space system: dt is {dt!r}; expected a positive finite "
+                                "sampling period in seconds, or None (continuous time)")
+        object.__setattr__(self, "A", _frozen(A))
+        object.__setattr__(self, "B", _frozen(B))
+        object.__setattr__(self, "C", _frozen(C))
+        object.__setattr__(self, "D", _frozen(D))
+        object.__setattr__(self, "dt", dt)
+
+    @property
+    def n_states(self) -> int:
+        """Number of states ``n``."""
+        return int(self.A.shape[0])
+
+    @property
+    def n_inputs(self) -> int:
+        """Number of inputs ``m``."""
+        return int(self.B.shape[1])
+
+    @property
+    def n_outputs(self) -> int:
+        """Number of outputs ``p``."""
+        return int(self.C.shape[0])
+
+    @property
+    def is_discrete(self) -> bool:
+        """True for a discrete-time system (``dt`` set)."""
+        return self.dt is not None
+
+    def poles(self) -> np.ndarray:
+        """Eigenvalues of ``A`` (s-plane, or z-plane if discrete)."""
+        if self.n_states == 0:
+            return np.zeros(0, dtype=complex)
+        return np.linalg.eigvals(self.A).astype(complex)
+
+    def to_control(self) -> object:
+        """The same system as a python-control ``StateSpace``."""
+        import control
+
+        return control.ss(self.A, self.B, self.C, self.D, 0 if self.dt is None else self.dt)
+
+    def __repr__(self) -> str:
+        kind = "continuous" if self.dt is None else f"discrete dt={self.dt:g}"
+        return (f"StateSpaceData(n={self.n_states}, inputs={self.n_inputs}, "
+                f"outputs={self.n_outputs}, {kind})")
+
+
+def static_gain(K: object, *, dt: float | None = None) -> StateSpaceData:
+    """A static gain matrix as a state-space system with no states."""
+    D = np.array(K, dtype=float)
+    if D.ndim == 0:
+        D = D.reshape(1, 1)
+    elif D.ndim == 1:
+        D = D.reshape(1, -1)
+    D = finite_matrix(D, "static gain", error=LoopError)
+    p, m = D.shape
+    return StateSpaceData(np.zeros((0, 0)), np.zeros((0, m)), np.zeros((p, 0)), D, dt)
+
+
+def _siso_tf_to_ss(num: np.ndarray, den: np.ndarray, where: str) -> tuple[np.ndarray, ...]:
+    num = np.trim_zeros(np.atleast_1d(np.asarray(num, dtype=float)), "f")
+    den = np.trim_zeros(np.atleast_1d(np.asarray(den, dtype=float)), "f")
+    if den.size == 0:
+        raise LoopError(f"{where}: the denominator is zero; expected a non-zero polynomial")
+    if not (np.isfinite(num).all() and np.isfinite(den).all()):
+        raise LoopError(f"{where}: non-finite polynomial coefficients; every coefficient must "
+                        "be a finite number")
+    if num.size == 0:
+        num = np.zeros(1)
+    if num.size > den.size:
+        raise LoopError(f"{where}: the transfer function is improper (numerator degree "
+                        f"{num.size - 1} > denominator degree {den.size - 1}); a loop element "
+                        "must be proper — add far-away poles (e.g. a filter 1/(T s + 1))")
+    num = num / den[0]
+    den = den / den[0]
+    n = den.size - 1
+    numf = np.concatenate([np.zeros(den.size - num.size), num])
+    d = numf[0]
+    if n == 0:
+        return np.zeros((0, 0)), np.zeros((0, 1)), np.zeros((1, 0)), np.array([[d]])
+    # controllable canonical form
+    A = np.zeros((n, n))
+    A[0, :] = -den[1:]
+    A[1:, :-1] = np.eye(n - 1)
+    B = np.zeros((n, 1))
+    B[0, 0] = 1.0
+    C = (numf[1:] - d * den[1:]).reshape(1, n)
+    return A, B, C, np.array([[d]])
+
+
+def _tf_to_ss(tf: object, dt: float | None) -> StateSpaceData:
+    """Realise a (MIMO) python-control TransferFunction element by element.
+
+    Each column gets the states of its elements (not minimal when elements of
+    a column share poles: the extra modes are uncontrollable or unobservable
+    copies of the same poles, so every stability count stays consistent).
+    """
+    p, m = tf.noutputs, tf.ninputs  # type: ignore[attr-defined]
+    blocks_A, cols_B, rows_C = [], [], []
+    D = np.zeros((p, m))
+    for j in range(m):
+        for i in range(p):
+            a, b, c, d = _siso_tf_to_ss(tf.num[i][j], tf.den[i][j],  # type: ignore[attr-defined]
+                                        f"transfer function element ({i}, {j})")
+            D[i, j] = d[0, 0]
+            if a.shape[0]:
+                blocks_A.append(a)
+                cols_B.append((j, b))
+                rows_C.append((i, c))
+    n = sum(a.shape[0] for a in blocks_A)
+    A = scipy.linalg.block_diag(*blocks_A) if blocks_A else np.zeros((0, 0))
+    B = np.zeros((n, m))
+    C = np.zeros((p, n))
+    k = 0
+    for a, (j, b), (i, c) in zip(blocks_A, cols_B, rows_C, strict=True):
+        r = a.shape[0]
+        B[k:k + r, j] = b[:, 0]
+        C[i, k:k + r] = c[0, :]
+        k += r
+    return StateSpaceData(A, B, C, D, dt)
+
+
+def as_state_space(obj: object, *, dt: float | None = None, name: str = "system") \
+        -> StateSpaceData:
+    """Convert ``obj`` to :class:`StateSpaceData`.
+
+    Parameters
+    ----------
+    obj : StateSpaceData, control.StateSpace, control.TransferFunction, array_like or scalar
+        An array or scalar is a static gain (no states).
+    dt : float or None, optional
+        Sampling period given to a static gain (a static gain fits any
+        sampling).  For dynamic systems it must agree with the system's own.
+    name : str
+        Used in error messages.
+
+    Returns
+    -------
+    StateSpaceData
+
+    Raises
+    ------
+    LoopError
+        Unknown type, improper transfer function, non-finite data.
+
+    Examples
+    --------
+    >>> import control
+    >>> as_state_space(control.tf([1.0], [1.0, 2.0])).A
+    array([[-2.]])
+    >>> as_state_space(2.0).D
+    array([[2.]])
+    """
+    try:
+        import control
+    except ImportError:  # pragma: no cover - control is a dependency
+        control = None
+    if isinstance(obj, StateSpaceData):
+        out = obj
+    elif control is not None and isinstance(obj, control.StateSpace):
+        odt = _control_dt(obj, name)
+        out = StateSpaceData(np.asarray(obj.A), np.asarray(obj.B), np.asarray(obj.C),
+                             np.asarray(obj.D), odt)
+    elif control is not None and isinstance(obj, control.TransferFunction):
+        out = _tf_to_ss(obj, _control_dt(obj, name))
+    elif isinstance(obj, np.ndarray | list | tuple | int | float | np.number):
+        try:
+            return static_gain(obj, dt=dt)
+        except LoopError as exc:
+            raise LoopError(f"{name}: {exc}") from None
+    else:
+        raise LoopError(f"{name} is a {type(obj).__name__}; expected a python-control "
+                        "StateSpace or TransferFunction, an aeroftc StateSpaceData, or an "
+                        "array (static gain)")
+    if dt is not None and out.dt is not None and not math.isclose(out.dt, dt, rel_tol=1e-12):
+        raise LoopError(f"{name} has sampling period {out.dt}; expected {dt}")
+    if out.dt is None and out.n_states == 0 and dt is not None:
+        out = StateSpaceData(out.A, out.B, out.C, out.D, dt)
+    return out
+
+
+def _control_dt(sys: object, name: str) -> float | None:
+    dt = sys.dt  # type: ignore[attr-defined]
+    if dt is None or dt == 0:
+        return None
+    if dt is True:
+        raise LoopError(f"{name} is discrete with an unspecified sampling period (dt=True); "
+                        "give it a numeric dt in seconds")
+    return float(dt)
+
+
+def _omega(omega: object) -> np.ndarray:
+    w = np.asarray(omega, dtype=float)
+    if w.ndim == 0:
+        w = w[None]
+    if w.ndim != 1:
+        raise LoopError(f"omega must be a 1-D array of frequencies in rad/s; got shape {w.shape}")
+    if not np.isfinite(w).all():
+        raise LoopError("omega has non-finite entries; expected finite frequencies in rad/s")
+    return w
+
+
+def _hessenberg_solve(H: np.ndarray, s: np.ndarray, R: np.ndarray) -> np.ndarray:
+    """Solve ``(s_k I − H) X_k = R`` for every ``s_k``; ``H`` upper Hessenberg.
+
+    Gaussian elimination with partial pivoting between the two candidate rows
+    (the only ones with a non-zero in the pivot column), vectorised over ``s``.
+    Returns X with shape (N, n, r).
+    """
+    n = H.shape[0]
+    N = s.size
+    r = R.shape[1]
+    U = np.empty((N, n, n), dtype=complex)  # rows of the triangular factor (upper part used)
+    Y = np.empty((N, n, r), dtype=complex)
+    cur = np.empty((N, n), dtype=complex)  # the row being carried down
+    cur[:] = -H[0]
+    cur[:, 0] += s
+    cur_r = np.broadcast_to(R[0], (N, r)).astype(complex)
+    for k in range(n - 1):
+        nxt = np.broadcast_to(-H[k + 1], (N, n)).astype(complex)
+        nxt[:, k + 1] += s
+        nxt_r = np.broadcast_to(R[k + 1], (N, r)).astype(complex)
+        a = cur[:, k]
+        b = nxt[:, k]  # = -H[k+1, k], the same for every frequency
+        swap = np.abs(b) > np.abs(a)
+        piv = np.where(swap[:, None], nxt[:, k:], cur[:, k:])
+        oth = np.where(swap[:, None], cur[:, k:], nxt[:, k:])
+        piv_r = np.where(swap[:, None], nxt_r, cur_r)
+        oth_r = np.where(swap[:, None], cur_r, nxt_r)
+        pk = piv[:, 0]
+        safe = np.where(pk == 0, 1.0, pk)
+        f = np.where(pk == 0, 0.0, oth[:, 0] / safe)
+        U[:, k, k:] = piv
+        Y[:, k] = piv_r
+        cur = np.empty((N, n), dtype=complex)
+        cur[:, k:] = oth - f[:, None] * piv
+        cur_r = oth_r - f[:, None] * piv_r
+    U[:, n - 1, n - 1] = cur[:, n - 1]
+    Y[:, n - 1] = cur_r
+    X = np.empty((N, n, r), dtype=complex)
+    X[:, n - 1] = Y[:, n - 1] / U[:, n - 1, n - 1, None]
+    for k in range(n - 2, -1, -1):
+        acc = Y[:, k] - np.einsum("Nj,Njr->Nr", U[:, k, k + 1:], X[:, k + 1:])
+        X[:, k] = acc / U[:, k, k, None]
+    return X
+
+
+def _chunk_size(n: int, r: int) -> int:
+    budget = 48e6  # bytes for the per-chunk working arrays
+    per = 16.0 * (n * n + 2 * n * r + 4 * n)
+    return max(1, int(budget // max(per, 1.0)))
+
+
+def frequency_response(sys: object, omega: object) -> np.ndarray:
+    """Frequency response of a (MIMO) LTI system at many frequencies.
+
+    ``G(jω) = C (jωI − A)⁻¹ B + D`` for a continuous-time system and
+    ``G(e^{jωT₀})`` for a discrete-time one (paper 2: ``z = e^{sT₀}``).
+
+    Parameters
+    ----------
+    sys : StateSpaceData, control.StateSpace, control.TransferFunction or array_like
+        The system (an array is a static gain).
+    omega : array_like, shape (N,)
+        Frequencies in rad/s.
+
+    Returns
+    -------
+    ndarray, complex, shape (outputs, inputs, N)
+        Indexed (output, input, frequency) like python-control.  At a pole of
+        the system the entries are inf/nan (no warning is raised).
+
+    Notes
+    -----
+    ``A`` is reduced once to upper Hessenberg form ``H = Qᵀ A Q``
+    (``scipy.linalg.hessenberg``); then ``(sI − H) X = Qᵀ B`` is solved for
+    every frequency at once by Gaussian elimination with partial pivoting,
+    vectorised over frequency, and ``G = (C Q) X + D``.  When the system has
+    fewer outputs than inputs the transposed (dual) problem is solved instead.
+    No eigen-decomposition is used: defective ``A`` is handled accurately.
+    Cost O(n² (N + max(m, p))·min(m, p)) — the same as Laub's method.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> g = StateSpaceData([[0.0, 1.0], [0.0, 0.0]], [[0.0], [1.0]], [[1.0, 0.0]], [[0.0]])
+    >>> frequency_response(g, [1.0, 2.0])[0, 0].real  # double integrator 1/s²
+    array([-1.  , -0.25])
+    """
+    ss = as_state_space(sys)
+    w = _omega(omega)
+    if ss.dt is None:
+        s = 1j * w
+    else:
+        s = np.exp(1j * w * ss.dt)
+    p, m, n = ss.n_outputs, ss.n_inputs, ss.n_states
+    out = np.empty((p, m, w.size), dtype=complex)
+    out[:] = ss.D[:, :, None]
+    if n == 0 or w.size == 0 or p == 0 or m == 0:
+        return out
+    with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
+        if n == 1:
+            out += (ss.C[:, 0][:, None, None] * ss.B[0, :][None, :, None]) / (s - ss.A[0, 0])
+            return out
+        H, Q = scipy.linalg.hessenberg(ss.A, calc_q=True)
+        Bt = Q.T @ ss.B
+        Ct = ss.C @ Q
+        dual = p < m
+        if dual:
+            # G(s)^T = (J Ct^T)^T ... : with J the flip, J H^T J is upper Hessenberg
+            Hd = H.T[::-1, ::-1]
+            R = Ct.T[::-1, :]  # (n, p)
+            L = Bt.T[:, ::-1]  # (m, n)
+        else:
+            Hd, R, L = H, Bt, Ct
+        chunk = _chunk_size(n, R.shape[1])
+        for lo in range(0, w.size, chunk):
+            hi = min(w.size, lo + chunk)
+            X = _hessenberg_solve(Hd, s[lo:hi], R)  # (N, n, r)
+            G = np.einsum("qn,Nnr->qrN", L, X)  # (rows of L, r, N)
+            if dual:
+                out[:, :, lo:hi] += G.transpose(1, 0, 2)
+            else:
+                out[:, :, lo:hi] += G
+    return out
+
+
+# ---------------------------------------------------------------------------
+# building blocks for loops
+
+
+def series(first: StateSpaceData, second: StateSpaceData) -> StateSpaceData:
+    """``second ∘ first``: the output of ``first`` drives ``second`` (``G = G2 G1``)."""
+    if first.n_outputs != second.n_inputs:
+        raise LoopError(f"series connection: the first system has {first.n_outputs} outputs "
+                        f"but the second has {second.n_inputs} inputs; they must agree")
+    n1, n2 = first.n_states, second.n_states
+    A = np.zeros((n1 + n2, n1 + n2))
+    A[:n1, :n1] = first.A
+    A[n1:, :n1] = second.B @ first.C
+    A[n1:, n1:] = second.A
+    B = np.vstack([first.B, second.B @ first.D])
+    C = np.hstack([second.D @ first.C, second.C])
+    D = second.D @ first.D
+    dt = first.dt if first.dt is not None else second.dt
+    return StateSpaceData(A, B, C, D, dt)
+
+
+def block_diagonal(systems: Sequence[StateSpaceData]) -> StateSpaceData:
+    """The diagonal (parallel, unconnected) system ``diag(G1, G2, …)``."""
+    As = [s.A for s in systems]
+    A = scipy.linalg.block_diag(*As) if any(a.size for a in As) else \
+        np.zeros((sum(a.shape[0] for a in As),) * 2)
+    n = A.shape[0]
+    m = sum(s.n_inputs for s in systems)
+    p = sum(s.n_outputs for s in systems)
+    B = np.zeros((n, m))
+    C = np.zeros((p, n))
+    D = np.zeros((p, m))
+    i = j = k = 0
+    for s in systems:
+        ns, ms, ps = s.n_states, s.n_inputs, s.n_outputs
+        B[k:k + ns, j:j + ms] = s.B
+        C[i:i + ps, k:k + ns] = s.C
+        D[i:i + ps, j:j + ms] = s.D
+        i, j, k = i + ps, j + ms, k + ns
+    dts = {s.dt for s in systems} - {None}
+    return StateSpaceData(A, B, C, D, dts.pop() if dts else None)
+
+
+def pade_delay(tau: float, order: int) -> StateSpaceData:
+    """Padé approximation of ``e^{−sτ}`` of the given order, in state space.
+
+    The [order/order] Padé approximant (all-pass, ``|·| = 1`` on the jω axis);
+    its direct feedthrough is ``(−1)^order``.  ``tau = 0`` gives the identity.
+
+    Examples
+    --------
+    >>> g = pade_delay(0.1, 6)
+    >>> w = np.array([1.0, 10.0])
+    >>> bool(np.abs(frequency_response(g, w)[0, 0] - np.exp(-1j * w * 0.1)).max() < 1e-9)
+    True
+    """
+    tau = float(tau)
+    if tau < 0 or not math.isfinite(tau):
+        raise LoopError(f"delay {tau!r} s: expected a finite non-negative delay in seconds")
+    if isinstance(order, bool) or int(order) != order or order < 1:
+        raise LoopError(f"pade_order {order!r}: expected a positive integer")
+    order = int(order)
+    if tau == 0:
+        return static_gain(1.0)
+    # coefficients of the numerator/denominator in x = s*tau
+    c = [math.factorial(2 * order - k) * math.factorial(order)
+         / (math.factorial(2 * order) * math.factorial(k) * math.factorial(order - k))
+         for k in range(order + 1)]
+    # numerator/denominator as polynomials in x = s τ (highest power first); realised in x
+    # and rescaled (A = A_x / τ, B = B_x / τ) for good conditioning at any τ
+    den_x = np.array(c[::-1])
+    num_x = np.array([c[k] * (-1.0) ** k for k in range(order + 1)][::-1])
+    a, b, cc, d = _siso_tf_to_ss(num_x, den_x, "Padé approximant")
+    return StateSpaceData(a / tau, b / tau, cc, d)
+
+
+def sample_delay(k: int, *, dt: float) -> StateSpaceData:
+    """The exact discrete delay ``z^{-k}`` (a shift register of ``k`` states)."""
+    if k == 0:
+        return static_gain(1.0, dt=dt)
+    A = np.eye(k, k=-1)
+    B = np.zeros((k, 1))
+    B[0, 0] = 1.0
+    C = np.zeros((1, k))
+    C[0, -1] = 1.0
+    return StateSpaceData(A, B, C, np.zeros((1, 1)), dt)
+
+
+def zoh_discretize(sys: StateSpaceData, dt: float, *, input_delay: object = None) \
+        -> StateSpaceData:
+    """Exact zero-order-hold discretisation, with optional input delays.
+
+    Each input ``i`` may be delayed by ``τ_i = (d_i + f_i) T₀`` (``d_i`` whole
+    samples, ``0 ≤ f_i < 1``); the result is the exact sampled model (the
+    modified z-transform), with ``d_i + 1`` extra states for a fractional delay and
+    ``d_i`` for a whole-sample one.
+
+    Parameters
+    ----------
+    sys : StateSpaceData
+        Continuous-time system.
+    dt : float
+        Sampling period T₀ (s).
+    input_delay : array_like, shape (m,), optional
+        Input delays in seconds.
+
+    Examples
+    --------
+    >>> g = zoh_discretize(StateSpaceData([[-1.0]], [[1.0]], [[1.0]], [[0.0]]), 0.1)
+    >>> round(float(g.A[0, 0]), 6) == round(math.exp(-0.1), 6)
+    True
+    """
+    if sys.dt is not None:
+        raise LoopError("zoh_discretize: the system is already discrete")
+    dt = float(dt)
+    n, m = sys.n_states, sys.n_inputs
+    tau = np.zeros(m) if input_delay is None else finite_vector(
+        input_delay, "input_delay", error=LoopError, size=m)
+
+    def phi_gamma(h: float) -> tuple[np.ndarray, np.ndarray]:
+        # exp([[A, B], [0, 0]] h) = [[Φ(h), Γ(h)], [0, I]]
+        M = np.zeros((n + m, n + m))
+        M[:n, :n] = sys.A * h
+        M[:n, n:] = sys.B * h
+        E = scipy.linalg.expm(M)
+        return E[:n, :n], E[:n, n:]
+
+    Phi, Gam = phi_gamma(dt)
+    if not np.any(tau > 0):
+        return StateSpaceData(Phi, Gam, sys.C, sys.D, dt)
+    # per input: whole samples d and fraction f (guard rounding: 0.9999999 -> 1)
+    ratio = tau / dt
+    d = np.floor(ratio + 1e-9).astype(int)
+    f = np.where(np.abs(ratio - np.round(ratio)) < 1e-9, 0.0, ratio - d)
+    d = np.where(f == 0.0, np.round(ratio).astype(int), d)
+    # extra states per input: history u[k-1], ..., u[k-L_i], L_i = d_i + (1 if f_i > 0)
+    Ls = d + (f > 0)
+    nh = int(Ls.sum())
+    Atot = np.zeros((n + nh, n + nh))
+    Btot = np.zeros((n + nh, m))
+    Ctot = np.zeros((sys.n_outputs, n + nh))
+    Dtot = np.zeros((sys.n_outputs, m))
+    Atot[:n, :n] = Phi
+    Ctot[:, :n] = sys.C
+    off = n
+    for i in range(m):
+        Li = int(Ls[i])
+        if Li == 0:
+            Btot[:n, i] = Gam[:, i]
+            Dtot[:, i] = sys.D[:, i]
+            continue
+        # history states h_1 = u[k-1], ..., h_Li = u[k-Li]
+        Btot[off, i] = 1.0
+        for j in range(1, Li):
+            Atot[off + j, off + j - 1] = 1.0
+        # the held input over [kT, (k+1)T) is u[k-d] on [kT+fT, ...) and u[k-d-1] before
+        if f[i] == 0:
+            # u[k-d]: d >= 1 here
+            Atot[:n, off + Li - 1] += Gam[:, i]
+        else:
+            # x[k+1] = Φ x + Γ(T-fT)... exact split of the interval at f T
+            Ph1, G1 = phi_gamma((1.0 - f[i]) * dt)  # after the switch, length (1-f)T
+            _, G0 = phi_gamma(f[i] * dt)  # before the switch, length fT
+            g_new = G1[:, i]  # input u[k-d] acts over the last (1-f)T
+            g_old = (Ph1 @ G0)[:, i]  # input u[k-d-1] acts over the first fT
+            if d[i] == 0:
+                Btot[:n, i] += g_new
+            else:
+                Atot[:n, off + d[i] - 1] += g_new
+            Atot[:n, off + d[i]] += g_old
+        # the direct feedthrough sees the delayed input u(kT - tau): the latest held value
+        # at the sampling instant is u[k-ceil(tau/T)]
+        if np.any(sys.D[:, i] != 0):
+            Ctot[:, off + Li - 1] += sys.D[:, i]
+        off += Li
+    return StateSpaceData(Atot, Btot, Ctot, Dtot, dt)
