@@ -41,6 +41,7 @@ __all__ = [
     "WorstCase",
     "reconfigure",
     "worst_case_deflection",
+    "worst_case_many",
     "resolve_problem",
     "resolve_envelope",
 ]
@@ -114,30 +115,52 @@ def worst_case_deflection(
     ``lo_j`` elsewhere (returned as ``argmax_command``).
     """
     H = np.asarray(H, dtype=float)
+    if H.ndim != 2:
+        raise ReconfigurationError(f"H has shape {H.shape}; expected a 2-D matrix "
+                                   "(use worst_case_many for a stack)")
+    return worst_case_many(H[None], envelope, limits, rtol=rtol)[0]
+
+
+def worst_case_many(
+    H: np.ndarray,
+    envelope: tuple[np.ndarray, np.ndarray],
+    limits: tuple[np.ndarray, np.ndarray],
+    *,
+    rtol: float = 1e-9,
+) -> list[WorstCase]:
+    """:func:`worst_case_deflection` for a stack ``H`` of shape (S, n, n_cmd), vectorised."""
+    H = np.asarray(H, dtype=float)
     clo, chi = (np.asarray(v, dtype=float) for v in envelope)
     lo, hi = (np.asarray(v, dtype=float) for v in limits)
-    with np.errstate(invalid="ignore"):
-        a = np.where(H == 0, 0.0, H * clo)
-        b = np.where(H == 0, 0.0, H * chi)
-    dmax = np.maximum(a, b).sum(axis=-1)
-    dmin = np.minimum(a, b).sum(axis=-1)
+    Hp, Hm = np.maximum(H, 0.0), np.minimum(H, 0.0)
+    if np.all(np.isfinite(clo)) and np.all(np.isfinite(chi)):
+        dmax = Hp @ chi + Hm @ clo
+        dmin = Hp @ clo + Hm @ chi
+    else:  # unbounded channels: 0 * inf must count as 0 where H_ij = 0
+        with np.errstate(invalid="ignore"):
+            a = np.where(H == 0, 0.0, H * clo)
+            b = np.where(H == 0, 0.0, H * chi)
+        dmax = np.maximum(a, b).sum(axis=-1)
+        dmin = np.minimum(a, b).sum(axis=-1)
     argmax = np.where(H > 0, chi, clo)
     argmin = np.where(H > 0, clo, chi)
-    tol_hi = rtol * np.where(np.isfinite(hi) & (hi != 0), np.abs(hi), 1.0) + 1e-9
-    tol_lo = rtol * np.where(np.isfinite(lo) & (lo != 0), np.abs(lo), 1.0) + 1e-9
-    with np.errstate(divide="ignore", invalid="ignore"):
-        r_hi = np.where(~np.isfinite(hi), 0.0,
-                        np.where(hi > 0, np.maximum(dmax, 0.0) / np.where(hi > 0, hi, 1.0),
-                                 np.where(dmax > tol_hi, np.inf, 0.0)))
-        r_lo = np.where(~np.isfinite(lo), 0.0,
-                        np.where(lo < 0, np.maximum(-dmin, 0.0) / np.where(lo < 0, -lo, 1.0),
-                                 np.where(dmin < -tol_lo, np.inf, 0.0)))
+    fin_hi, fin_lo = np.isfinite(hi), np.isfinite(lo)
+    tol_hi = rtol * np.where(fin_hi & (hi != 0), np.abs(hi), 1.0) + 1e-9
+    tol_lo = rtol * np.where(fin_lo & (lo != 0), np.abs(lo), 1.0) + 1e-9
+    with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
+        r_hi = np.where(hi > 0, np.maximum(dmax, 0.0) / np.where(hi > 0, hi, 1.0),
+                        np.where(dmax > tol_hi, np.inf, 0.0))
+        r_lo = np.where(lo < 0, np.maximum(-dmin, 0.0) / np.where(lo < 0, -lo, 1.0),
+                        np.where(dmin < -tol_lo, np.inf, 0.0))
+        r_hi = np.where(fin_hi, r_hi, 0.0)
+        r_lo = np.where(fin_lo, r_lo, 0.0)
+        excess = np.maximum(np.maximum(dmax - hi, lo - dmin), 0.0)
     ratio = np.maximum(r_hi, r_lo)
-    excess = np.maximum(np.maximum(dmax - hi, lo - dmin), 0.0)
     excess = np.where(np.isnan(excess), 0.0, excess)
-    inside = bool(np.all((dmax <= hi + tol_hi) & (dmin >= lo - tol_lo)))
-    return WorstCase(max_deg=dmax, min_deg=dmin, ratio=ratio, excess_deg=excess,
-                     within_limits=inside, argmax_command=argmax, argmin_command=argmin)
+    inside = np.all((dmax <= hi + tol_hi) & (dmin >= lo - tol_lo), axis=-1)
+    return [WorstCase(max_deg=dmax[k], min_deg=dmin[k], ratio=ratio[k], excess_deg=excess[k],
+                      within_limits=bool(inside[k]), argmax_command=argmax[k],
+                      argmin_command=argmin[k]) for k in range(H.shape[0])]
 
 
 @dataclass(frozen=True)
@@ -471,22 +494,27 @@ def reconfigure(
     lost = failure.lost
     dB_norm = float(np.linalg.norm(dB))
     c_norm = np.linalg.norm(C, axis=1)
+    # K(ξ) = Σ_{i<r-ξ} v_i g_iᵀ: cumulative sums of rank-one terms, largest ξ first (eq. 28)
+    terms = Vt[:r, :, None] * G[:, None, :]                    # (r, n, n)
+    Ks = np.cumsum(terms, axis=0)[::-1]                        # Ks[ξ] keeps r-ξ terms
+    Hs = np.eye(n) + Ks
+    Hs[:, lost, :] = 0.0
+    mus = np.sqrt(np.cumsum(np.sum(G * G, axis=1))[::-1])     # eq. 26 (= ‖K‖_F)
+    epss = np.linalg.norm(B - Bf @ Hs, axis=(1, 2))            # true residual, eqs. 15/27
+    wcs = (worst_case_many(Hs, env, lims) if env is not None and lims is not None
+           else [None] * r)
     steps: list[ReconfigurationStep] = []
     prev_mu = prev_eps = np.nan
     for xi in range(r):
         k = r - xi
-        K = Vt[:k].T @ G[:k]                  # eq. 28 without I
-        H = np.eye(n) + K
-        H[lost, :] = 0.0
-        mu = float(np.linalg.norm(G[:k]))     # eq. 26 (= ‖K‖_F, V orthonormal)
-        eps = float(np.linalg.norm(B - Bf @ H))
+        K, H, wc = Ks[xi], Hs[xi], wcs[xi]
+        mu, eps = float(mus[xi]), float(epss[xi])
         dup = xi - 1 if xi > 0 and c_norm[k] <= DUPLICATE_RTOL * max(dB_norm, 1e-300) else None
         if xi == 0:
             rho_mu = rho_eps = np.nan
         else:
             rho_mu = prev_mu / mu if mu > 0 else (1.0 if prev_mu == 0 else np.inf)
             rho_eps = prev_eps / eps if eps > 0 else 1.0
-        wc = None if env is None or lims is None else worst_case_deflection(H, env, lims)
         steps.append(ReconfigurationStep(
             xi=xi, K=K, H=H, mu=mu, eps=eps, rho_mu=float(rho_mu), rho_eps=float(rho_eps),
             admissible=bool(mu <= mu_lim and eps <= eps_lim), duplicate_of=dup, worst_case=wc))
