@@ -1,0 +1,846 @@
+"""The report of ``aeroftc demo``: every capability on one aircraft, beside the papers' numbers.
+
+:func:`build_report` runs a list of small *section builders* (:data:`SECTIONS`)
+on an aircraft, a failure set and, optionally, a feedback loop.  Each builder
+calls the library (never a copy of its computations), and returns a
+:class:`Section`: tables (ours beside the paper's printed values where the
+paper prints one), matplotlib figures from :mod:`aeroftc.plots`, and the
+numbers behind them as a JSON-ready dictionary.  :func:`write_report` writes
+
+* ``index.html`` — one self-contained page (figures embedded as base64 PNG, no
+  script, no network needed to view it);
+* ``figures/<section>_<name>.png`` and ``.svg``;
+* ``data/<section>_<table>.csv`` — every table;
+* ``report.json`` — every number of every section, and the paper's values.
+
+Writing is atomic: the whole report is written into a temporary directory
+beside the target and renamed into place with :func:`os.replace`, so an
+interrupted run never leaves a half-written report; an existing report is
+replaced only with ``force=True``.
+
+Adding a capability to the report is one builder function and one line in
+:data:`SECTIONS`.
+
+Examples
+--------
+>>> import aeroftc
+>>> from aeroftc.report import build_report
+>>> rep = build_report(only=("reconfiguration",))
+>>> sec = rep.section("reconfiguration")
+>>> [round(mu, 4) for mu in sec.data["mu"]][:4]
+[15.3915, 15.3915, 12.7529, 2.5912]
+>>> sec.data["selected_xi"], sec.paper["selected_xi"]
+(3, 2)
+"""
+
+from __future__ import annotations
+
+import base64
+import csv
+import datetime as _dt
+import html
+import io
+import json
+import math
+import os
+import shutil
+import tempfile
+import time
+from collections.abc import Callable, Iterable, Mapping, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+
+from .failures import parse_failures
+from .model import Aircraft, airliner
+from .reconfiguration import Reconfiguration, reconfigure
+
+if TYPE_CHECKING:
+    from matplotlib.figure import Figure
+
+__all__ = [
+    "PAPER1",
+    "SECTIONS",
+    "DemoInput",
+    "Report",
+    "ReportFigure",
+    "ReportFiles",
+    "ReportTable",
+    "Section",
+    "SectionSpec",
+    "build_report",
+    "render_html",
+    "write_report",
+]
+
+#: The marker file that identifies a directory written by :func:`write_report`.
+MARKER = ".aeroftc-report"
+
+# --------------------------------------------------------------------------------------------
+# The papers' printed values (transcribed from the papers; see docs/papers.md)
+# --------------------------------------------------------------------------------------------
+
+#: Paper 1 (Kulchak, Kosyanchuk, Zybin 2018), the stabilizer-failure example as printed:
+#: Table 1 (μ(ξ), ε(ξ) for the paper's ξ = 0..4), the selected step, and the stabilizer
+#: column of H(0) (eq. 17) and H(2) (eq. 28); every other column of both is the identity
+#: column, with the stabilizer row zero.
+PAPER1: dict[str, Any] = {
+    "source": "Kulchak, Kosyanchuk, Zybin, Civil Aviation High Technologies 21(6) 2018, "
+              "Table 1 and the matrices H(0), H(2) of the example",
+    "xi": [0, 1, 2, 3, 4],
+    "mu": [15.392, 12.753, 2.5912, 1.93e-16, 5.07e-17],
+    "eps": [4.06e-18, 5.66e-4, 1.1e-3, 1.34e-2, 1.34e-2],
+    "selected_xi": 2,
+    "selected_mu": 2.5912,
+    "selected_eps": 0.0011,
+    "H0_stabilizer_column": [0.3751, 0.3751, 0.0, 0.0, 10.877, 10.877, 0.0, 0.0],
+    "H2_stabilizer_column": [1.6988, 1.6988, 0.0, 0.0, 0.2501, 0.2501, -0.6395, -0.6395],
+    "aileron_reduction_claim": "more than 40 times",
+    "pseudo_inverse_aileron_claim": "about three times the ailerons' limits (in Fig. 2)",
+}
+
+#: The paper numbers its steps from rank 5: ΔB does not excite the smallest non-zero singular
+#: value σ₆ of B_f, so our ξ = 1 repeats ξ = 0 and the paper's ξ = p is our ξ = p + 1.
+PAPER1_XI_OFFSET = 1
+
+
+def paper_h(column: Sequence[float], failed_index: int, n: int) -> np.ndarray:
+    """A full printed H: identity, the failed surface's row zero, one printed column.
+
+    >>> paper_h(PAPER1["H2_stabilizer_column"], 2, 8)[4, 2]
+    0.2501
+    """
+    H = np.eye(n)
+    H[failed_index, :] = 0.0
+    H[:, failed_index] = column
+    return H
+
+
+# --------------------------------------------------------------------------------------------
+# Result objects
+# --------------------------------------------------------------------------------------------
+
+Cell = str | int | float | bool | None
+
+
+@dataclass(frozen=True)
+class ReportTable:
+    """One table of a section, written to HTML and to ``data/<section>_<name>.csv``.
+
+    Attributes
+    ----------
+    name : str
+        File-name stem (letters, digits, ``_``).
+    caption : str
+        One sentence saying what the table shows.
+    columns : tuple of str
+    rows : tuple of tuple
+        Cells: numbers, strings, booleans or None (shown as "—").
+    """
+
+    name: str
+    caption: str
+    columns: tuple[str, ...]
+    rows: tuple[tuple[Cell, ...], ...]
+
+
+@dataclass(frozen=True, eq=False)
+class ReportFigure:
+    """One figure of a section: a matplotlib Figure from :mod:`aeroftc.plots` and a caption."""
+
+    name: str
+    caption: str
+    figure: Figure
+
+
+@dataclass(frozen=True)
+class Section:
+    """One section of the report.
+
+    Attributes
+    ----------
+    id, title : str
+    summary : str
+        One line for the terminal summary table.
+    intro : str
+        What the section shows and how to read it (plain text, paragraphs split by blank lines).
+    tables : tuple of ReportTable
+    figures : tuple of ReportFigure
+    data : dict
+        Our numbers behind the tables and figures (JSON-ready).
+    paper : dict
+        The paper's printed values this section is compared with (empty when none).
+    notes : tuple of str
+        Remarks: misprints, conventions, what is beyond the paper.
+    skipped : str or None
+        Why the section was not computed (then everything else is empty).
+    seconds : float
+        Time the builder took.
+    """
+
+    id: str
+    title: str
+    summary: str = ""
+    intro: str = ""
+    tables: tuple[ReportTable, ...] = ()
+    figures: tuple[ReportFigure, ...] = ()
+    data: dict[str, Any] = field(default_factory=dict)
+    paper: dict[str, Any] = field(default_factory=dict)
+    notes: tuple[str, ...] = ()
+    skipped: str | None = None
+    seconds: float = 0.0
+
+
+@dataclass(frozen=True, eq=False)
+class DemoInput:
+    """What the report is run on.
+
+    Attributes
+    ----------
+    aircraft : Aircraft
+    failed : object
+        The failure specification (see :func:`aeroftc.parse_failures`).
+    loop : object or None
+        A feedback loop (:class:`aeroftc.loop.Loop`) for the stability sections, or None.
+    builtin : bool
+        True for the built-in airliner of paper 1: the papers' values are shown beside ours
+        and the built-in lateral loop is used when no loop is given.
+    """
+
+    aircraft: Aircraft
+    failed: object = "stabilizer"
+    loop: object = None
+    builtin: bool = True
+
+    @property
+    def paper1_case(self) -> bool:
+        """The aircraft and failure of paper 1's example (the stabilizer failure)."""
+        if not self.builtin:
+            return False
+        fail = parse_failures(self.failed, self.aircraft.surfaces)
+        return fail.failed == ("stabilizer",) and fail.label() == "stabilizer"
+
+
+@dataclass(frozen=True)
+class SectionSpec:
+    """A section builder: ``build(inp) -> Section``; ``needs_loop`` sections are skipped
+    (with a note) for a user's model given without a loop."""
+
+    id: str
+    title: str
+    build: Callable[[DemoInput], Section]
+    needs_loop: bool = False
+
+
+@dataclass(frozen=True)
+class Report:
+    """The whole report: inputs, sections, when and by what it was made."""
+
+    title: str
+    model: str
+    failed: str
+    builtin: bool
+    loop: str | None
+    sections: tuple[Section, ...]
+    created_utc: str
+    version: str
+    seconds: float
+
+    def section(self, section_id: str) -> Section:
+        """The section with this id."""
+        for s in self.sections:
+            if s.id == section_id:
+                return s
+        raise KeyError(f"no section {section_id!r}; sections: "
+                       f"{', '.join(s.id for s in self.sections)}")
+
+    def to_dict(self) -> dict[str, Any]:
+        """Every number of the report (``report.json``); non-finite floats become null."""
+        return _jsonable({
+            "title": self.title, "model": self.model, "failed": self.failed,
+            "builtin": self.builtin, "loop": self.loop, "created_utc": self.created_utc,
+            "aeroftc_version": self.version, "seconds": self.seconds,
+            "sections": {s.id: {
+                "title": s.title, "summary": s.summary, "skipped": s.skipped,
+                "seconds": s.seconds, "data": s.data, "paper": s.paper,
+                "notes": list(s.notes),
+                "tables": {t.name: {"caption": t.caption, "columns": list(t.columns),
+                                    "rows": [list(r) for r in t.rows]} for t in s.tables},
+                "figures": [f"figures/{s.id}_{f.name}.png" for f in s.figures],
+            } for s in self.sections},
+        })
+
+
+@dataclass(frozen=True)
+class ReportFiles:
+    """Paths written by :func:`write_report`."""
+
+    directory: Path
+    html: Path
+    json: Path
+    csv: tuple[Path, ...]
+    figures: tuple[Path, ...]
+
+
+# --------------------------------------------------------------------------------------------
+# Section builders
+# --------------------------------------------------------------------------------------------
+
+
+def _agree(ours: float, paper: float, *, rel: float, abs_: float = 0.0) -> bool:
+    return bool(abs(ours - paper) <= max(rel * abs(paper), abs_))
+
+
+def _model_section(inp: DemoInput) -> Section:
+    ac = inp.aircraft
+    lo, hi = ac.limits_deg
+    rows = tuple((name, float(lo[k]), float(hi[k]), float(np.linalg.norm(ac.B[:, k])))
+                 for k, name in enumerate(ac.surfaces))
+    notes = []
+    if inp.builtin:
+        notes.append("A and B are paper 1's printed matrices, unchanged. Its last row of A gives "
+                     "γ' = ω_y − 0.1087 γ, where the usual kinematics would be γ' ≈ ω_x − "
+                     "tan(ϑ) ω_y; kept as printed so that every number can be compared.")
+        notes.append("Paper 1 prints the stabilizer-failure matrix as F = diag(1 1 0 1 1 1 1) "
+                     "with 7 entries; with 8 surfaces it is diag(1, 1, 0, 1, 1, 1, 1, 1).")
+    b_norm = float(np.linalg.norm(ac.B))
+    return Section(
+        id="model", title="The aircraft",
+        summary=f"{ac.n_states} states, {ac.n_surfaces} surfaces, ‖B‖_F = {b_norm:.4g}",
+        intro=(f"{ac.name}: {ac.source or 'a linear model'}. The linear model x' = A x + B u "
+               f"(paper 1, eq. 1) has {ac.n_states} states ({', '.join(ac.states)}) and "
+               f"{ac.n_surfaces} control surfaces, each with its deflection limits. The norm "
+               "‖B‖_F of the healthy effectiveness matrix is paper 1's rule of thumb for the "
+               "admissible reconfiguration power μ_max."),
+        tables=(ReportTable("surfaces", "Control surfaces: deflection limits and the norm of "
+                            "each column of B (its effectiveness).",
+                            ("surface", "lower limit (deg)", "upper limit (deg)", "‖B[:, k]‖"),
+                            rows),),
+        data={"name": ac.name, "states": list(ac.states), "surfaces": list(ac.surfaces),
+              "A": ac.A, "B": ac.B, "lower_deg": lo, "upper_deg": hi, "B_norm": b_norm},
+        notes=tuple(notes))
+
+
+def _reconfiguration_section(inp: DemoInput) -> Section:
+    from . import plots
+
+    rec: Reconfiguration = reconfigure(inp.aircraft, inp.failed)
+    paper = inp.paper1_case
+    steps = rec.steps
+    sel = rec.selected
+    columns = ["our ξ", "μ = ‖K‖_F", "ε = ‖B − B_f H‖_F", "μ ≤ μ_max", "inside limits (exact)",
+               "note"]
+    if paper:
+        columns[1:1] = ["paper ξ"]
+        columns[3:3] = ["paper μ"]
+        columns[5:5] = ["paper ε (printed)", "100 × paper ε"]
+    rows = []
+    for s in steps:
+        note = []
+        if s.duplicate_of is not None:
+            note.append(f"same law as ξ = {s.duplicate_of}")
+        if sel is s:
+            note.append("selected")
+        row: list[Cell] = [s.xi, s.mu, s.eps, s.admissible, s.within_limits, "; ".join(note)]
+        if paper:
+            p = s.xi - PAPER1_XI_OFFSET
+            inside = 0 <= p < len(PAPER1["xi"])
+            row[1:1] = [p if inside else None]
+            row[3:3] = [PAPER1["mu"][p] if inside else None]
+            row[5:5] = [PAPER1["eps"][p] if inside else None,
+                        100 * PAPER1["eps"][p] if inside else None]
+        rows.append(tuple(row))
+    tables = [ReportTable("table1", "Paper 1's Table 1: power and error of every law of the "
+                          "family (ξ smallest non-zero singular values of B_f dropped)"
+                          + (", the paper's printed values beside ours." if paper else "."),
+                          tuple(columns), tuple(rows))]
+
+    data: dict[str, Any] = {
+        "model": rec.model, "failed": list(rec.failed), "surfaces": list(rec.surfaces),
+        "rank": rec.rank, "singular_values": rec.singular_values, "mu_max": rec.mu_max,
+        "xi": [s.xi for s in steps], "mu": [s.mu for s in steps], "eps": [s.eps for s in steps],
+        "admissible": [s.admissible for s in steps],
+        "duplicate_of": [s.duplicate_of for s in steps],
+        "within_limits": [s.within_limits for s in steps],
+        "worst_case_ratio": [None if s.worst_case is None else s.worst_case.worst_ratio
+                             for s in steps],
+        "selected_xi": None if sel is None else sel.xi,
+        "H": {str(s.xi): s.H for s in steps},
+        "reason": rec.reason,
+    }
+
+    # Worst-case deflections of the pseudo-inverse and the selected law (beyond the paper).
+    pinv = rec.pseudo_inverse
+    if pinv.worst_case is not None and rec.limits is not None:
+        lo, hi = rec.limits
+        wrows = []
+        for k, name in enumerate(rec.surfaces):
+            r: list[Cell] = [name, float(lo[k]), float(hi[k]),
+                             float(pinv.worst_case.min_deg[k]), float(pinv.worst_case.max_deg[k]),
+                             float(pinv.worst_case.ratio[k])]
+            if sel is not None and sel.worst_case is not None:
+                r += [float(sel.worst_case.min_deg[k]), float(sel.worst_case.max_deg[k]),
+                      float(sel.worst_case.ratio[k])]
+            wrows.append(tuple(r))
+        wcols = ["surface", "lower (deg)", "upper (deg)", "ξ=0 min (deg)", "ξ=0 max (deg)",
+                 "ξ=0 need/limit"]
+        if sel is not None and sel.worst_case is not None:
+            wcols += [f"ξ={sel.xi} min (deg)", f"ξ={sel.xi} max (deg)", f"ξ={sel.xi} need/limit"]
+        tables.append(ReportTable(
+            "worst_case", "Exact worst-case deflection of every surface over every pilot command "
+            "inside the limits (a linear map reaches its extremes at a vertex of the command "
+            "box); need/limit above 1 means the surface would hit its stop, inf means a surface "
+            "with a limit of 0 (the spoilers, 0…55°) is asked to move the other way.",
+            tuple(wcols), tuple(wrows)))
+        data["worst_case"] = {
+            str(s.xi): {"min_deg": s.worst_case.min_deg, "max_deg": s.worst_case.max_deg,
+                        "ratio": s.worst_case.ratio}
+            for s in (pinv, sel) if s is not None and s.worst_case is not None}
+
+    paper_dict: dict[str, Any] = {}
+    notes = [
+        "μ never rises and ε never falls as ξ grows (paper 1, eqs. 24–25); the selected law is "
+        f"the first with μ ≤ μ_max = ‖B‖_F = {rec.mu_max:.4g} (paper 1's rule of thumb). "
+        + rec.reason + ".",
+    ]
+    if paper:
+        k_stab = list(rec.surfaces).index("stabilizer")
+        n = len(rec.surfaces)
+        p_sel = sel.xi - PAPER1_XI_OFFSET if sel is not None else None
+        H0_paper = paper_h(PAPER1["H0_stabilizer_column"], k_stab, n)
+        H2_paper = paper_h(PAPER1["H2_stabilizer_column"], k_stab, n)
+        H0, Hs = pinv.H, sel.H if sel is not None else np.full((n, n), np.nan)
+        # printed to 4-5 significant digits: agreement within half a unit of the last digit
+        hrows = []
+        for k, name in enumerate(rec.surfaces):
+            a0, b0 = PAPER1["H0_stabilizer_column"][k], float(H0[k, k_stab])
+            a2, b2 = PAPER1["H2_stabilizer_column"][k], float(Hs[k, k_stab])
+            hrows.append((name, a0, b0, a2, b2))
+        tables.append(ReportTable(
+            "H_stabilizer_column", "The stabilizer column of the reconfiguration matrix H "
+            "(how the stabilizer command is redistributed): the paper's printed H(0) (eq. 17) and "
+            f"H(2) (eq. 28) beside our ξ = 0 and ξ = {sel.xi if sel else '—'}. Every other column "
+            "of both is the identity column, in the paper and here.",
+            ("surface", "paper H(0)", "our H, ξ = 0", "paper H(2)",
+             f"our H, ξ = {sel.xi if sel else '—'}"), tuple(hrows)))
+        h0_diff = float(np.max(np.abs(H0 - H0_paper)))
+        h2_diff = float(np.max(np.abs(Hs - H2_paper)))
+        ail = [list(rec.surfaces).index(s) for s in ("aileron_left", "aileron_right")]
+        reduction = float(np.max(np.abs(H0[ail, k_stab])) / np.max(np.abs(Hs[ail, k_stab])))
+        cmp_rows: list[tuple[Cell, ...]] = [
+            ("selected law", f"ξ = {PAPER1['selected_xi']}",
+             f"ξ = {sel.xi}" if sel else "none",
+             "same law: the paper's numbering skips σ₆, which ΔB does not excite"),
+            ("its power μ", PAPER1["selected_mu"], sel.mu if sel else None,
+             "agrees to the printed digits" if sel and _agree(sel.mu, PAPER1["selected_mu"],
+                                                              rel=0, abs_=5e-5) else "differs"),
+            ("its error ε", PAPER1["selected_eps"], sel.eps if sel else None,
+             "the paper's ε is 100× smaller than ‖B − B_f H‖_F in every row"),
+            ("largest |H(0) − paper H(0)|", 0.0, h0_diff,
+             "agrees to the printed digits" if h0_diff <= 5e-4 else "differs"),
+            ("largest |H(2) − paper H(2)|", 0.0, h2_diff,
+             "agrees to the printed digits" if h2_diff <= 5e-5 else "differs"),
+            ("aileron command, pseudo-inverse / selected", PAPER1["aileron_reduction_claim"],
+             reduction, "from the stabilizer column of H"),
+            ("pseudo-inverse: aileron need / limit", PAPER1["pseudo_inverse_aileron_claim"],
+             float(np.max(pinv.worst_case.ratio[ail])) if pinv.worst_case else None,
+             "ours is the worst case over every command inside the limits, the paper's one "
+             "simulated manoeuvre"),
+            ("selected law keeps every surface inside its limits", "yes (in Fig. 2)",
+             sel.within_limits if sel else None,
+             "over the whole command box the spoilers (0…55°) are asked for negative "
+             "deflections; the paper's claim is about its one simulated manoeuvre"),
+        ]
+        tables.insert(0, ReportTable("paper_vs_ours", "Paper 1's printed results beside ours.",
+                                     ("quantity", "paper 1", "aeroftc", "comment"),
+                                     tuple(cmp_rows)))
+        paper_dict = dict(PAPER1)
+        paper_dict["xi_offset"] = PAPER1_XI_OFFSET
+        data["H0_max_abs_diff_vs_paper"] = h0_diff
+        data["H_selected_max_abs_diff_vs_paper"] = h2_diff
+        data["aileron_reduction"] = reduction
+        notes += [
+            "ξ numbering: B_f has numerical rank 6, but ΔB does not excite its smallest non-zero "
+            "singular value σ₆, so dropping it changes nothing (our ξ = 1 is the same law as "
+            "ξ = 0). The paper counts from rank 5: its ξ = p is our ξ = p + 1, and its selected "
+            f"ξ = {PAPER1['selected_xi']} is our ξ = {p_sel + PAPER1_XI_OFFSET if sel else '—'}.",
+            "Error ε: the paper's printed ε column is 100× smaller than the true residual "
+            "‖B − B_f H‖_F in every row (e.g. 1.1e-3 printed, 0.110 here). Eq. 27 as printed "
+            "uses B where ΔB is meant; ‖L_drop ΔB‖_F is what equals the true residual.",
+            "Powers μ and the matrices H(0), H(2) agree with the paper to every printed digit.",
+        ]
+
+    fig = plots.plot_power_error(rec)
+    figures = (ReportFigure("power_error", "Paper 1's Fig. 1: power μ against error ε of every "
+                            "law; filled points are admissible (μ ≤ μ_max), the ring marks the "
+                            "selected law.", fig),)
+    summ = (f"failed {rec.failure.label()}: rank {rec.rank}, selected ξ = "
+            f"{sel.xi if sel else '—'}" + (f" (paper ξ = {PAPER1['selected_xi']}), μ = "
+                                           f"{sel.mu:.5g}" if paper and sel else ""))
+    return Section(
+        id="reconfiguration", title="Reconfiguration after the failure (paper 1)",
+        summary=summ,
+        intro=("When surfaces fail, B_f = B F loses columns. The reconfiguration matrix H "
+               "(u_p = H u, paper 1 eq. 3) sends the failed channels' commands to the healthy "
+               "surfaces so that B_f H ≈ B. The pseudo-inverse law (ξ = 0, eq. 17) has the "
+               "smallest error but needs large gains; dropping the ξ smallest singular values of "
+               "B_f (eq. 28) trades error ε for power μ. The report lists the whole family, picks "
+               "the first law whose power is admissible, and checks exactly whether the surfaces "
+               "stay inside their limits."),
+        tables=tuple(tables), figures=figures, data=data, paper=paper_dict, notes=tuple(notes))
+
+
+#: The sections of the report, in order.  A capability joins the report with one builder
+#: function above and one line here.
+SECTIONS: tuple[SectionSpec, ...] = (
+    SectionSpec("model", "The aircraft", _model_section),
+    SectionSpec("reconfiguration", "Reconfiguration after the failure (paper 1)",
+                _reconfiguration_section),
+)
+
+
+# --------------------------------------------------------------------------------------------
+# Building
+# --------------------------------------------------------------------------------------------
+
+
+def _default_loop() -> object:
+    """The built-in lateral loop of paper 2 (None while :mod:`aeroftc.loop` is absent)."""
+    try:
+        from .loop import lateral_example
+    except ImportError:
+        return None
+    return lateral_example()
+
+
+def build_report(
+    aircraft: Aircraft | None = None,
+    failed: object = "stabilizer",
+    loop: object = None,
+    *,
+    only: Iterable[str] | None = None,
+    on_step: Callable[[str, SectionSpec, Section | None], None] | None = None,
+) -> Report:
+    """Run every section builder and collect the report.
+
+    Parameters
+    ----------
+    aircraft : Aircraft, optional
+        The model; default the built-in airliner of paper 1 (then the papers' values are shown
+        beside ours and the built-in lateral loop of paper 2 is used when ``loop`` is None).
+    failed : object
+        The failure set (see :func:`aeroftc.parse_failures`); default ``"stabilizer"``.
+    loop : Loop, optional
+        The feedback loop for the stability sections.  For a user's ``aircraft`` without a
+        loop, those sections are skipped with a note.
+    only : iterable of str, optional
+        Section ids to build (default all of :data:`SECTIONS`).
+    on_step : callable, optional
+        ``on_step("start", spec, None)`` before and ``on_step("done", spec, section)`` after
+        each section (the CLI's progress display).
+
+    Returns
+    -------
+    Report
+    """
+    from . import __version__
+
+    t0 = time.perf_counter()
+    builtin = aircraft is None
+    ac = airliner() if aircraft is None else aircraft
+    if not isinstance(ac, Aircraft):
+        from .errors import ModelError
+
+        raise ModelError(f"aircraft is a {type(ac).__name__}; expected an aeroftc.Aircraft "
+                         "(e.g. aeroftc.load_model('my.toml')) or None for the built-in airliner")
+    # resolve the failure early: a bad name is an error before any section runs
+    failure = parse_failures(failed, ac.surfaces)
+    if loop is None and builtin:
+        loop = _default_loop()
+    inp = DemoInput(aircraft=ac, failed=failed, loop=loop, builtin=builtin)
+    wanted = None if only is None else set(only)
+    if wanted is not None:
+        unknown = wanted - {s.id for s in SECTIONS}
+        if unknown:
+            raise KeyError(f"unknown section(s) {sorted(unknown)}; sections: "
+                           f"{', '.join(s.id for s in SECTIONS)}")
+    sections = []
+    for spec in SECTIONS:
+        if wanted is not None and spec.id not in wanted:
+            continue
+        if on_step:
+            on_step("start", spec, None)
+        t = time.perf_counter()
+        if spec.needs_loop and inp.loop is None:
+            sec = Section(id=spec.id, title=spec.title, skipped=(
+                "no feedback loop was given: pass --loop FILE (or loop=...) to analyse the "
+                "stability of your own control system"))
+        else:
+            sec = spec.build(inp)
+        sec = _with_seconds(sec, time.perf_counter() - t)
+        sections.append(sec)
+        if on_step:
+            on_step("done", spec, sec)
+    loop_name = None if inp.loop is None else getattr(inp.loop, "name", None) or type(
+        inp.loop).__name__
+    return Report(
+        title=f"aeroftc report: {ac.name}, failed {failure.label()}",
+        model=ac.name, failed=failure.label(), builtin=builtin,
+        loop=None if loop_name is None else str(loop_name), sections=tuple(sections),
+        created_utc=_dt.datetime.now(_dt.UTC).strftime("%Y-%m-%d %H:%M:%S UTC"),
+        version=__version__, seconds=time.perf_counter() - t0)
+
+
+def _with_seconds(sec: Section, seconds: float) -> Section:
+    from dataclasses import replace
+
+    return replace(sec, seconds=float(seconds))
+
+
+# --------------------------------------------------------------------------------------------
+# JSON, CSV, HTML
+# --------------------------------------------------------------------------------------------
+
+
+def _jsonable(obj: Any) -> Any:
+    """Plain JSON types: arrays to lists, non-finite floats to None."""
+    if isinstance(obj, np.ndarray):
+        return _jsonable(obj.tolist())
+    if isinstance(obj, np.generic):
+        return _jsonable(obj.item())
+    if isinstance(obj, bool) or obj is None or isinstance(obj, str | int):
+        return obj
+    if isinstance(obj, float):
+        return obj if math.isfinite(obj) else None
+    if isinstance(obj, Mapping):
+        return {str(k): _jsonable(v) for k, v in obj.items()}
+    if isinstance(obj, list | tuple):
+        return [_jsonable(v) for v in obj]
+    if isinstance(obj, Path):
+        return str(obj)
+    raise TypeError(f"cannot write {type(obj).__name__} to the report JSON")
+
+
+def format_cell(x: Cell) -> str:
+    """How a table cell is shown: 5 significant digits, ``yes``/``no``, ``—`` for None.
+
+    >>> [format_cell(v) for v in (15.391532, 0.0, 2.3e-16, True, None, float("inf"), 3)]
+    ['15.392', '0', '2.3176e-16', 'yes', '—', 'inf', '3']
+    """
+    if x is None:
+        return "—"
+    if isinstance(x, bool | np.bool_):
+        return "yes" if x else "no"
+    if isinstance(x, int | np.integer):
+        return str(int(x))
+    if isinstance(x, float | np.floating):
+        v = float(x)
+        if math.isnan(v):
+            return "—"
+        if math.isinf(v):
+            return "inf" if v > 0 else "−inf"
+        if v == 0:
+            return "0"
+        return f"{v:.5g}"
+    return str(x)
+
+
+def _csv_text(table: ReportTable) -> str:
+    buf = io.StringIO()
+    w = csv.writer(buf, lineterminator="\n")
+    w.writerow(table.columns)
+    for row in table.rows:
+        w.writerow(["" if v is None else (repr(float(v)) if isinstance(v, float) else v)
+                    for v in row])
+    return buf.getvalue()
+
+
+def _figure_bytes(fig: Figure, fmt: str) -> bytes:
+    buf = io.BytesIO()
+    meta = {"Software": None} if fmt == "png" else {"Date": None}
+    fig.savefig(buf, format=fmt, dpi=110, metadata=meta)
+    return buf.getvalue()
+
+
+_CSS = """
+body{font-family:system-ui,-apple-system,"Segoe UI",Roboto,"DejaVu Sans",sans-serif;
+ max-width:1060px;margin:2em auto;padding:0 1.2em;color:#1b1f24;line-height:1.5}
+h1{font-size:1.7em;margin-bottom:.2em}h2{margin-top:2.2em;border-bottom:2px solid #d0d7de;
+ padding-bottom:.2em}h3{font-size:1.05em;margin:1.4em 0 .4em}
+.meta{color:#57606a;font-size:.92em}nav ol{columns:2;font-size:.95em}
+table{border-collapse:collapse;margin:.6em 0 1.2em;font-size:.88em;display:block;
+ overflow-x:auto;max-width:100%}
+th,td{border:1px solid #d0d7de;padding:.25em .55em;text-align:right;white-space:nowrap}
+th{background:#f0f3f6;text-align:center}td:first-child,th:first-child{text-align:left}
+td.text{text-align:left;white-space:normal;min-width:14em}tr:nth-child(even) td{background:#fafbfc}
+td.paper,th.paper{background:#fff8e6 !important}
+caption{caption-side:top;text-align:left;color:#424a53;padding:.3em 0;max-width:60em;
+ white-space:normal}
+figure{margin:1em 0}figure img{max-width:100%;height:auto;border:1px solid #eaeef2}
+figcaption{color:#424a53;font-size:.92em}
+.note{background:#f6f8fa;border-left:4px solid #8c959f;padding:.4em .8em;margin:.5em 0}
+.skipped{background:#fff8c5;border-left:4px solid #d4a72c;padding:.5em .8em}
+.files{font-size:.88em;color:#57606a}
+"""
+
+
+def _paragraphs(text: str) -> str:
+    return "".join(f"<p>{html.escape(p.strip())}</p>" for p in text.split("\n\n") if p.strip())
+
+
+def _table_html(sec_id: str, t: ReportTable) -> str:
+    paper_cols = {i for i, c in enumerate(t.columns) if c.lower().startswith(("paper", "100 ×"))}
+    head = "".join(f'<th{" class=paper" if i in paper_cols else ""}>{html.escape(c)}</th>'
+                   for i, c in enumerate(t.columns))
+    body = []
+    for row in t.rows:
+        cells = []
+        for i, v in enumerate(row):
+            cls = []
+            if i in paper_cols:
+                cls.append("paper")
+            if isinstance(v, str) and len(v) > 24:
+                cls.append("text")
+            attr = f' class="{" ".join(cls)}"' if cls else ""
+            cells.append(f"<td{attr}>{html.escape(format_cell(v))}</td>")
+        body.append("<tr>" + "".join(cells) + "</tr>")
+    return (f'<table id="{sec_id}-{t.name}"><caption>{html.escape(t.caption)} '
+            f'<a href="data/{sec_id}_{t.name}.csv">CSV</a></caption>'
+            f"<thead><tr>{head}</tr></thead><tbody>{''.join(body)}</tbody></table>")
+
+
+def render_html(report: Report, figures_png: Mapping[str, bytes]) -> str:
+    """The self-contained HTML page; ``figures_png`` maps ``<section>_<name>`` to PNG bytes."""
+    parts = [
+        "<!DOCTYPE html>", '<html lang="en"><head><meta charset="utf-8">',
+        '<meta name="viewport" content="width=device-width, initial-scale=1">',
+        f"<title>{html.escape(report.title)}</title><style>{_CSS}</style></head><body>",
+        f"<h1>{html.escape(report.title)}</h1>",
+        f'<p class="meta">aeroftc {html.escape(report.version)} · {report.created_utc} · '
+        f"model {html.escape(report.model)}"
+        + ("" if report.builtin else " (your model)")
+        + f" · loop {html.escape(report.loop or 'none')} · built in {report.seconds:.1f} s · "
+        'every number: <a href="report.json">report.json</a></p>',
+        "<p>This report runs every capability of aeroftc on one aircraft and puts the numbers "
+        "printed in the two source papers beside ours. Columns shaded yellow are the papers' "
+        "printed values. Paper 1: Kulchak, Kosyanchuk, Zybin, <i>Reconfiguration of the control "
+        "system after actuator failures under deflection limits</i>, Civil Aviation High "
+        "Technologies 21(6), 2018. Paper 2: Bazhenov, Kozyaichev, Korolev, <i>Frequency methods "
+        "for the stability of an aircraft with a multi-loop control system</i>, Control "
+        "Sciences, 2019/2020.</p>",
+        "<nav><h3>Sections</h3><ol>"
+        + "".join(f'<li><a href="#{s.id}">{html.escape(s.title)}</a>'
+                  + (" (skipped)" if s.skipped else "") + "</li>" for s in report.sections)
+        + "</ol></nav>",
+    ]
+    for s in report.sections:
+        parts.append(f'<section id="{s.id}"><h2>{html.escape(s.title)}</h2>')
+        if s.skipped:
+            parts.append(f'<p class="skipped">Skipped: {html.escape(s.skipped)}</p></section>')
+            continue
+        parts.append(_paragraphs(s.intro))
+        if s.summary:
+            parts.append(f"<p><b>Result:</b> {html.escape(s.summary)}</p>")
+        for t in s.tables:
+            parts.append(_table_html(s.id, t))
+        for f in s.figures:
+            key = f"{s.id}_{f.name}"
+            b64 = base64.b64encode(figures_png[key]).decode("ascii")
+            parts.append(f'<figure id="fig-{key}"><img alt="{html.escape(f.caption)}" '
+                         f'src="data:image/png;base64,{b64}"><figcaption>{html.escape(f.caption)} '
+                         f'(<a href="figures/{key}.svg">SVG</a>, <a href="figures/{key}.png">'
+                         "PNG</a>)</figcaption></figure>")
+        for n in s.notes:
+            parts.append(f'<p class="note">{html.escape(n)}</p>')
+        parts.append(f'<p class="files">Computed in {s.seconds:.2f} s.</p></section>')
+    parts.append("</body></html>")
+    return "\n".join(parts)
+
+
+# --------------------------------------------------------------------------------------------
+# Writing
+# --------------------------------------------------------------------------------------------
+
+
+def _check_target(out: Path, force: bool) -> bool:
+    """True when ``out`` exists (and may be replaced); raise when it must not be touched."""
+    if not out.exists() and not out.is_symlink():
+        return False
+    if not out.is_dir() or out.is_symlink():
+        raise FileExistsError(f"{out} exists and is not a report directory; choose another "
+                              "output directory (--out DIR)")
+    if not force:
+        raise FileExistsError(f"{out} already exists; pass --force (force=True) to replace "
+                              "it, or choose another output directory (--out DIR)")
+    if any(out.iterdir()) and not (out / MARKER).exists():
+        raise FileExistsError(f"{out} is a non-empty directory that aeroftc did not write; "
+                              "refusing to replace it even with --force — choose another "
+                              "output directory (--out DIR)")
+    return True
+
+
+def write_report(report: Report, out: str | os.PathLike[str], *, force: bool = False
+                 ) -> ReportFiles:
+    """Write the report directory atomically.
+
+    Everything is first written into a temporary directory beside ``out``; only when it is
+    complete is it renamed to ``out`` (:func:`os.replace`).  An existing report is moved
+    aside and deleted only after the new one is in place, so an interrupted run leaves
+    either the old report or the new one, never a mixture or a half-written file.
+
+    Parameters
+    ----------
+    report : Report
+    out : path
+        The report directory (created with its parents).
+    force : bool
+        Replace an existing report directory (one written by aeroftc, or an empty one).
+
+    Raises
+    ------
+    FileExistsError
+        ``out`` exists and ``force`` is false, or ``out`` is not a directory aeroftc wrote.
+    """
+    out = Path(out).absolute()
+    exists = _check_target(out, force)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    stage = Path(tempfile.mkdtemp(prefix=f".{out.name}.tmp-", dir=out.parent))
+    old: Path | None = None
+    try:
+        stage.chmod(0o755)  # mkdtemp makes it private; a report is for reading
+        (stage / "figures").mkdir()
+        (stage / "data").mkdir()
+        pngs: dict[str, bytes] = {}
+        fig_paths, csv_paths = [], []
+        for s in report.sections:
+            for f in s.figures:
+                key = f"{s.id}_{f.name}"
+                pngs[key] = _figure_bytes(f.figure, "png")
+                (stage / "figures" / f"{key}.png").write_bytes(pngs[key])
+                (stage / "figures" / f"{key}.svg").write_bytes(_figure_bytes(f.figure, "svg"))
+                fig_paths += [out / "figures" / f"{key}.png", out / "figures" / f"{key}.svg"]
+            for t in s.tables:
+                name = f"{s.id}_{t.name}.csv"
+                (stage / "data" / name).write_text(_csv_text(t), encoding="utf-8")
+                csv_paths.append(out / "data" / name)
+        (stage / "report.json").write_text(
+            json.dumps(report.to_dict(), indent=1, allow_nan=False) + "\n", encoding="utf-8")
+        (stage / "index.html").write_text(render_html(report, pngs), encoding="utf-8")
+        (stage / MARKER).write_text("written by aeroftc demo\n", encoding="utf-8")
+        if exists:
+            old = Path(tempfile.mkdtemp(prefix=f".{out.name}.old-", dir=out.parent))
+            os.replace(out, old / "report")
+        os.replace(stage, out)
+    except BaseException:
+        if old is not None and (old / "report").exists() and not out.exists():
+            os.replace(old / "report", out)  # put the previous report back
+        shutil.rmtree(stage, ignore_errors=True)
+        if old is not None:
+            shutil.rmtree(old, ignore_errors=True)
+        raise
+    if old is not None:
+        shutil.rmtree(old, ignore_errors=True)
+    return ReportFiles(directory=out, html=out / "index.html", json=out / "report.json",
+                       csv=tuple(csv_paths), figures=tuple(fig_paths))
