@@ -16,7 +16,7 @@ if TYPE_CHECKING:
 
     from .reconfiguration import Reconfiguration
 
-__all__ = ["plot_power_error", "new_figure"]
+__all__ = ["plot_power_error", "new_figure", "plot_coverage"]
 
 
 def new_figure(*, nrows: int = 1, ncols: int = 1, figsize: tuple[float, float] = (6.4, 4.4),
@@ -47,10 +47,15 @@ def plot_power_error(rec: Reconfiguration, *, ax: object = None) -> Figure:
     ax.scatter(eps[~adm], mu[~adm], facecolors="none", edgecolors="C3",  # type: ignore
                label="not admissible", zorder=2)
     ax.scatter(eps[adm], mu[adm], color="C0", label="admissible (μ ≤ μ_max)", zorder=2)  # type: ignore
-    for s, x, y in zip(rec.steps, eps, mu, strict=True):
-        tag = f"ξ={s.xi}" + (" (=prev)" if s.duplicate_of is not None else "")
-        ax.annotate(tag, (x, y), textcoords="offset points", xytext=(5, 4),  # type: ignore
-                    fontsize=8)
+    groups: list[list[int]] = []          # duplicates share one label: "ξ=0,1"
+    for s in rec.steps:
+        if s.duplicate_of is not None and groups:
+            groups[-1].append(s.xi)
+        else:
+            groups.append([s.xi])
+    for g in groups:
+        ax.annotate("ξ=" + ",".join(map(str, g)), (eps[g[0]], mu[g[0]]),  # type: ignore
+                    textcoords="offset points", xytext=(5, 4), fontsize=8)
     if rec.selected is not None:
         ax.scatter([eps[rec.selected.xi]], [mu[rec.selected.xi]], s=160,  # type: ignore
                    facecolors="none", edgecolors="k", label=f"selected ξ={rec.selected.xi}")
@@ -62,4 +67,72 @@ def plot_power_error(rec: Reconfiguration, *, ax: object = None) -> Figure:
     ax.set_title(f"Power–error chart: {rec.model}, failed {rec.failure.label()}")  # type: ignore
     ax.legend(fontsize=8)  # type: ignore[attr-defined]
     ax.grid(True, which="both", alpha=0.3)  # type: ignore[attr-defined]
+    return fig
+
+
+def plot_coverage(cov: object, *, value: str = "worst_ratio", ax: object = None) -> Figure:
+    """Failure-coverage heat map: single failures on the diagonal, pairs off it.
+
+    Cell ``(i, j)`` is the failure of surfaces ``i`` and ``j`` (``i = j``: surface
+    ``i`` alone), from an :class:`aeroftc.Coverage` run with ``max_failures >= 2``
+    (with 1, only the diagonal is filled).  Colour (log scale) is the selected
+    law's ``value``: ``"worst_ratio"`` (worst-case needed/available deflection;
+    ``inf`` — a surface with a limit at 0 asked past it — is drawn at the top of
+    the scale and marked ``∞``), ``"mu"`` (power) or ``"eps"`` (error).  A cross
+    marks a set that is not compensable; a dot, a law inside the limits.
+    """
+    from matplotlib.colors import LogNorm
+
+    if value not in ("worst_ratio", "mu", "eps"):
+        raise ValueError(f"value is {value!r}; expected 'worst_ratio', 'mu' or 'eps'")
+    if ax is None:
+        fig, ax = new_figure(figsize=(7.2, 6.0))
+    else:
+        fig = ax.figure  # type: ignore[attr-defined]
+    names = list(cov.surfaces)  # type: ignore[attr-defined]
+    n = len(names)
+    grid = np.full((n, n), np.nan)
+    infinite = np.zeros((n, n), dtype=bool)
+    cross = np.zeros((n, n), dtype=bool)
+    inside = np.zeros((n, n), dtype=bool)
+    for k, e in enumerate(cov.entries):  # type: ignore[attr-defined]
+        idx = np.flatnonzero(cov.failed_mask[k])  # type: ignore[attr-defined]
+        if idx.size > 2:
+            continue
+        i, j = (int(idx[0]), int(idx[-1]))
+        if not e.compensable:
+            for a, b in ((i, j), (j, i)):
+                cross[a, b] = True
+            continue
+        v = {"worst_ratio": e.worst_case_ratio, "mu": e.mu, "eps": e.eps}[value]
+        for a, b in ((i, j), (j, i)):
+            if v == np.inf:
+                infinite[a, b] = True
+            else:
+                grid[a, b] = v
+            inside[a, b] = bool(e.within_limits)
+    finite = grid[np.isfinite(grid) & (grid > 0)]
+    lo = float(finite.min()) if finite.size else 1e-3
+    hi = float(finite.max()) if finite.size else 1.0
+    if hi <= lo:
+        hi = lo * 10
+    shown = np.where(infinite, hi, np.where(grid > 0, grid, lo))
+    shown = np.where(np.isnan(grid) & ~infinite, np.nan, shown)
+    im = ax.imshow(shown, norm=LogNorm(vmin=lo, vmax=hi), cmap="viridis")  # type: ignore
+    label = {"worst_ratio": "worst-case deflection / limit", "mu": "power μ",
+             "eps": "error ε"}[value]
+    fig.colorbar(im, ax=ax, label=label)  # type: ignore[attr-defined]
+    for a in range(n):
+        for b in range(n):
+            if cross[a, b]:
+                ax.text(b, a, "✕", ha="center", va="center", color="C3",  # type: ignore
+                        fontsize=13, fontweight="bold")
+            elif infinite[a, b]:
+                ax.text(b, a, "∞", ha="center", va="center", color="w", fontsize=10)  # type: ignore
+            elif inside[a, b]:
+                ax.plot(b, a, "o", color="w", ms=4)  # type: ignore[attr-defined]
+    ax.set_xticks(range(n), names, rotation=60, ha="right", fontsize=8)  # type: ignore
+    ax.set_yticks(range(n), names, fontsize=8)  # type: ignore[attr-defined]
+    ax.set_title(f"Failure coverage: {cov.model} (diagonal = single failure, "  # type: ignore
+                 "✕ = not compensable)", fontsize=9)
     return fig
