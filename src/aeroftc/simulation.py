@@ -1,0 +1,1485 @@
+"""Time simulation of the healthy, failed and reconfigured aircraft with actuator limits.
+
+Paper 1 (Kulchak, Kosyanchuk, Zybin 2018), Fig. 2: the aircraft ``x' = A x + B_f u_p``
+(eq. 1 with ``B_f = B F``) flown through the reconfiguration law ``u_p = H u`` (eq. 3)
+with every surface held inside its position limits.
+
+Model of one step ``[t_k, t_k + dt)``
+-------------------------------------
+1. Pilot command ``u_k`` (deg, one channel per surface, sampled at ``t_k``) plus,
+   when a :class:`ControlLaw` is given, its feedback ``-K y_k`` (negative feedback,
+   ``L = K P``; the law is digital: it samples at every step).
+2. Surface demand ``d_k = H u_k`` (or ``allocator(u_k)``) — the *commanded* deflection.
+3. Actuator input ``w_k``: ``d_k`` clipped to the position limits, then to the rate
+   limit: an ideal actuator (time constant 0) moves at most ``R dt`` per step; a
+   first-order actuator ``δ' = (w − δ)/τ`` gets ``w`` clipped to ``δ_k ± R τ``, so its
+   rate ``|w − δ|/τ`` is at most ``R`` at ``t_k`` and falls during the step (exact).
+4. The linear part ``z = [x; δ_lagged]`` advances *exactly* with ``w_k`` held:
+   ``z_{k+1} = Φ z_k + Γ w_k`` where ``[[Φ, Γ], [0, I]] = expm([[A_z, B_z], [0, 0]] dt)``
+   (zero-order hold, ``scipy.linalg.expm`` of the augmented matrix).
+
+Without any limit reached the result is the ZOH response of the linear system, equal
+to ``scipy.signal.lsim(..., interp=False)`` to rounding (``tests/test_simulation.py``).
+
+Units: commands, demands and deflections in degrees, the unit of the model's limits;
+``B`` is applied to deflections in degrees, and the states come out in the units the
+model implies for that input (for the airliner of paper 1, whose angle rows are
+homogeneous, angles in deg and rates in deg/s).
+
+Examples
+--------
+>>> import aeroftc
+>>> ac = aeroftc.airliner()
+>>> res = aeroftc.simulate(ac, "stabilizer:step:-2@1", t_final=5.0)
+>>> res.time.size, res.within_limits
+(501, True)
+>>> round(float(res.state("omega_z").max()), 3) > 0
+True
+"""
+
+from __future__ import annotations
+
+import csv
+import itertools
+import math
+import os
+import tempfile
+from collections import OrderedDict
+from collections.abc import Callable, Iterable, Iterator, Mapping, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import scipy.linalg
+
+from ._validation import finite_matrix, finite_vector
+from .errors import SimulationError
+from .failures import Failure, parse_failures
+from .model import Aircraft
+
+__all__ = [
+    "Signal",
+    "Command",
+    "parse_command",
+    "ControlLaw",
+    "LimitUse",
+    "SimulationResult",
+    "SimulationBatch",
+    "Scenario",
+    "scenarios",
+    "resolve_law",
+    "simulate",
+    "simulate_many",
+    "DEFAULT_DT",
+]
+
+#: Default step (s): 100 Hz, a usual flight-control computer rate.
+DEFAULT_DT = 0.01
+
+_KINDS = ("step", "pulse", "doublet", "ramp", "sine", "table")
+
+SPEC_HELP = """\
+SPEC: one or more comma-separated items CHANNEL:KIND:ARGS[@T0], angles in deg,
+times in s, T0 (default 0) when the signal starts:
+  CHANNEL:step:A@T0          A from T0 on            e.g. stabilizer:step:-5@1
+  CHANNEL:pulse:A:W@T0       A during W seconds
+  CHANNEL:doublet:A:W@T0     +A for W s, then -A for W s
+  CHANNEL:ramp:A:T@T0        0 to A linearly over T s, then held
+  CHANNEL:sine:A:F[:D]@T0    A sin(2 pi F (t - T0)), F in Hz, for D s (default: to the end)
+  CHANNEL:table:FILE         CSV of time,deg rows (linear interpolation, ends held)
+  csv:FILE                   CSV with header t,CHANNEL,CHANNEL,... (every column a table)
+Several items on one channel add up."""
+
+
+# ---------------------------------------------------------------------------
+# commands
+# ---------------------------------------------------------------------------
+def _number(text: str, what: str, spec: str) -> float:
+    try:
+        v = float(text)
+    except ValueError:
+        raise SimulationError(f"command {spec!r}: {what} {text!r} is not a number") from None
+    if not math.isfinite(v):
+        raise SimulationError(f"command {spec!r}: {what} is {text!r}; expected a finite number")
+    return v
+
+
+@dataclass(frozen=True)
+class Signal:
+    """One pilot command on one channel (degrees against seconds).
+
+    Build with the :class:`Command` constructors (``Command.step`` ...) rather
+    than directly.
+
+    Attributes
+    ----------
+    channel : str
+        The channel (surface name) it acts on.
+    kind : str
+        ``step``, ``pulse``, ``doublet``, ``ramp``, ``sine`` or ``table``.
+    amplitude_deg : float
+        Step / pulse / doublet / ramp final value / sine amplitude (deg).
+    start_s : float
+        When the signal starts (s, >= 0).
+    duration_s : float or None
+        Pulse width, doublet half-width, ramp rise time, sine duration (None: to the end).
+    frequency_hz : float or None
+        Sine frequency (Hz).
+    times_s, values_deg : ndarray or None
+        Table breakpoints (linear interpolation, first/last value held outside).
+    """
+
+    channel: str
+    kind: str
+    amplitude_deg: float = 0.0
+    start_s: float = 0.0
+    duration_s: float | None = None
+    frequency_hz: float | None = None
+    times_s: np.ndarray | None = field(default=None, repr=False)
+    values_deg: np.ndarray | None = field(default=None, repr=False)
+
+    def __post_init__(self) -> None:
+        if not isinstance(self.channel, str) or not self.channel.strip():
+            raise SimulationError(f"command channel {self.channel!r}: expected a surface name")
+        if self.kind not in _KINDS:
+            raise SimulationError(f"command kind {self.kind!r} is unknown; expected one of "
+                                  f"{', '.join(_KINDS)}")
+        for name in ("amplitude_deg", "start_s"):
+            v = getattr(self, name)
+            if not isinstance(v, int | float) or not math.isfinite(v):
+                raise SimulationError(f"{self.kind} on {self.channel!r}: {name} is {v!r}; "
+                                      "expected a finite number")
+        if self.start_s < 0:
+            raise SimulationError(f"{self.kind} on {self.channel!r} starts at {self.start_s:g} s; "
+                                  "expected a start time >= 0")
+        need_duration = self.kind in ("pulse", "doublet", "ramp")
+        if self.duration_s is not None or need_duration:
+            d = self.duration_s
+            if d is None or not isinstance(d, int | float) or not math.isfinite(d) or d <= 0:
+                raise SimulationError(f"{self.kind} on {self.channel!r}: duration {d!r} s; "
+                                      "expected a positive number of seconds")
+        if self.kind == "sine":
+            f = self.frequency_hz
+            if f is None or not isinstance(f, int | float) or not math.isfinite(f) or f <= 0:
+                raise SimulationError(f"sine on {self.channel!r}: frequency {f!r} Hz; expected "
+                                      "a positive number")
+        if self.kind == "table":
+            t = finite_vector(self.times_s, "table times", error=SimulationError,
+                              where=f"table on {self.channel!r}")
+            v = finite_vector(self.values_deg, "table values", error=SimulationError,
+                              size=t.size, where=f"table on {self.channel!r}")
+            if t.size == 0:
+                raise SimulationError(f"table on {self.channel!r} has no rows; expected time,deg "
+                                      "rows")
+            if np.any(t < 0):
+                raise SimulationError(f"table on {self.channel!r} has a negative time "
+                                      f"{t[t < 0][0]:g} s; expected times >= 0")
+            if np.any(np.diff(t) <= 0):
+                raise SimulationError(f"table on {self.channel!r}: times must increase strictly")
+            t.setflags(write=False)
+            v.setflags(write=False)
+            object.__setattr__(self, "times_s", t)
+            object.__setattr__(self, "values_deg", v)
+
+    def __call__(self, t: np.ndarray) -> np.ndarray:
+        """The signal (deg) at the times ``t`` (s)."""
+        t = np.asarray(t, dtype=float)
+        if self.kind == "table":
+            return np.interp(t, self.times_s, self.values_deg)  # type: ignore[arg-type]
+        # a sample that lands on a switching time within rounding counts as switched
+        tol = 1e-9 * max(1.0, abs(self.start_s))
+        tau = t - self.start_s
+        on = tau >= -tol
+        a = self.amplitude_deg
+        d = self.duration_s
+        if self.kind == "step":
+            return np.where(on, a, 0.0)
+        if self.kind == "pulse":
+            return np.where(on & (tau < d - tol), a, 0.0)  # type: ignore[operator]
+        if self.kind == "doublet":
+            first = on & (tau < d - tol)  # type: ignore[operator]
+            second = (tau >= d - tol) & (tau < 2 * d - tol)  # type: ignore[operator]
+            return np.where(first, a, np.where(second, -a, 0.0))
+        if self.kind == "ramp":
+            return np.where(on, a * np.clip(tau / d, 0.0, 1.0), 0.0)  # type: ignore[operator]
+        # sine
+        alive = on if d is None else on & (tau < d - tol)
+        return np.where(alive, a * np.sin(2 * np.pi * self.frequency_hz * tau), 0.0)
+
+    def spec(self) -> str:
+        """The SPEC text of this signal (tables: ``<table>``)."""
+        at = f"@{self.start_s:g}" if self.start_s else ""
+        a, d = self.amplitude_deg, self.duration_s
+        if self.kind == "step":
+            return f"{self.channel}:step:{a:g}{at}"
+        if self.kind in ("pulse", "doublet", "ramp"):
+            return f"{self.channel}:{self.kind}:{a:g}:{d:g}{at}"
+        if self.kind == "sine":
+            tail = "" if d is None else f":{d:g}"
+            return f"{self.channel}:sine:{a:g}:{self.frequency_hz:g}{tail}{at}"
+        return f"{self.channel}:table:<{len(self.times_s)} rows>"  # type: ignore[arg-type]
+
+
+@dataclass(frozen=True)
+class Command:
+    """Pilot commands on named channels: a sum of :class:`Signal` s.
+
+    Combine with ``+``; build with the class methods or :func:`parse_command`.
+
+    Examples
+    --------
+    >>> from aeroftc import Command
+    >>> c = Command.step("stabilizer", -5, at=1) + Command.doublet("rudder", 2, 1.0, at=3)
+    >>> c.spec()
+    'stabilizer:step:-5@1,rudder:doublet:2:1@3'
+    >>> c.evaluate([0.0, 1.0, 3.5, 4.5], ["stabilizer", "rudder"]).tolist()
+    [[0.0, 0.0], [-5.0, 0.0], [-5.0, 2.0], [-5.0, -2.0]]
+    """
+
+    signals: tuple[Signal, ...] = ()
+
+    def __post_init__(self) -> None:
+        sigs = tuple(self.signals)
+        for s in sigs:
+            if not isinstance(s, Signal):
+                raise SimulationError(f"Command holds {s!r}; expected Signal objects")
+        object.__setattr__(self, "signals", sigs)
+
+    def __add__(self, other: object) -> Command:
+        if isinstance(other, Signal):
+            return Command(self.signals + (other,))
+        if isinstance(other, Command):
+            return Command(self.signals + other.signals)
+        return NotImplemented
+
+    @property
+    def channels(self) -> tuple[str, ...]:
+        """The channels commanded, in order of first appearance."""
+        return tuple(dict.fromkeys(s.channel for s in self.signals))
+
+    def evaluate(self, t: object, surfaces: Sequence[str]) -> np.ndarray:
+        """Command samples, shape ``(len(t), len(surfaces))`` in degrees.
+
+        Raises :class:`SimulationError` for a channel that is not in ``surfaces``.
+        """
+        t = np.atleast_1d(np.asarray(t, dtype=float))
+        names = list(surfaces)
+        out = np.zeros((t.size, len(names)))
+        for s in self.signals:
+            if s.channel not in names:
+                raise SimulationError(f"command on unknown channel {s.channel!r}; known channels "
+                                      f"(surfaces): {', '.join(names)}")
+            out[:, names.index(s.channel)] += s(t)
+        return out
+
+    def spec(self) -> str:
+        """The SPEC string (see :data:`SPEC_HELP`)."""
+        return ",".join(s.spec() for s in self.signals) or "none"
+
+    # -- constructors ---------------------------------------------------------
+    @classmethod
+    def step(cls, channel: str, amplitude_deg: float, *, at: float = 0.0) -> Command:
+        """A step of ``amplitude_deg`` from ``at`` seconds on."""
+        return cls((Signal(channel, "step", float(amplitude_deg), float(at)),))
+
+    @classmethod
+    def pulse(cls, channel: str, amplitude_deg: float, width_s: float, *,
+              at: float = 0.0) -> Command:
+        """``amplitude_deg`` during ``width_s`` seconds from ``at``."""
+        return cls((Signal(channel, "pulse", float(amplitude_deg), float(at), width_s),))
+
+    @classmethod
+    def doublet(cls, channel: str, amplitude_deg: float, width_s: float, *,
+                at: float = 0.0) -> Command:
+        """``+amplitude_deg`` for ``width_s`` then ``-amplitude_deg`` for ``width_s``."""
+        return cls((Signal(channel, "doublet", float(amplitude_deg), float(at), width_s),))
+
+    @classmethod
+    def ramp(cls, channel: str, amplitude_deg: float, rise_s: float, *,
+             at: float = 0.0) -> Command:
+        """From 0 to ``amplitude_deg`` linearly over ``rise_s`` seconds, then held."""
+        return cls((Signal(channel, "ramp", float(amplitude_deg), float(at), rise_s),))
+
+    @classmethod
+    def sine(cls, channel: str, amplitude_deg: float, frequency_hz: float, *,
+             at: float = 0.0, duration_s: float | None = None) -> Command:
+        """``amplitude_deg · sin(2π f (t − at))`` from ``at`` for ``duration_s`` (or forever)."""
+        return cls((Signal(channel, "sine", float(amplitude_deg), float(at), duration_s,
+                           frequency_hz),))
+
+    @classmethod
+    def table(cls, channel: str, times_s: object, values_deg: object) -> Command:
+        """Linear interpolation of ``(times_s, values_deg)``; end values held outside."""
+        return cls((Signal(channel, "table", times_s=times_s, values_deg=values_deg),))  # type: ignore[arg-type]
+
+    @classmethod
+    def from_csv(cls, path: str | os.PathLike[str], channel: str | None = None) -> Command:
+        """Tables from a CSV file.
+
+        With ``channel``: the first column is time (s) and the column headed
+        ``channel`` (or, without a header, the second column) the command in deg.
+        Without: the header must be ``t,CHANNEL,CHANNEL,...`` and every column
+        becomes a table on that channel.
+        """
+        p = Path(path)
+        try:
+            text = p.read_text(encoding="utf-8")
+        except FileNotFoundError:
+            raise SimulationError(f"{p}: command table file not found") from None
+        except (OSError, UnicodeDecodeError) as exc:
+            raise SimulationError(f"{p}: cannot read the command table ({exc})") from None
+        rows = [r for r in csv.reader(text.splitlines()) if r and any(c.strip() for c in r)]
+        if not rows:
+            raise SimulationError(f"{p}: the command table is empty; expected time,deg rows")
+        header: list[str] | None = None
+        try:
+            [float(c) for c in rows[0]]
+        except ValueError:
+            header = [c.strip() for c in rows[0]]
+            rows = rows[1:]
+        width = len(header) if header is not None else len(rows[0])
+        if width < 2:
+            raise SimulationError(f"{p}: expected at least two columns (time, deg); got {width}")
+        data = []
+        for i, r in enumerate(rows, start=2 if header else 1):
+            if len(r) != width:
+                raise SimulationError(f"{p}: line {i} has {len(r)} fields; expected {width}")
+            try:
+                data.append([float(c) for c in r])
+            except ValueError:
+                raise SimulationError(f"{p}: line {i} has a field that is not a number: "
+                                      f"{','.join(r)!r}") from None
+        arr = np.array(data, dtype=float).reshape(-1, width)
+        where = str(p)
+        if channel is not None:
+            if header is None:
+                col = 1
+            elif channel in header[1:]:
+                col = header.index(channel)
+            elif width == 2:
+                col = 1
+            else:
+                raise SimulationError(f"{p}: no column headed {channel!r}; header is "
+                                      f"{','.join(header)}")
+            try:
+                return cls.table(channel, arr[:, 0], arr[:, col])
+            except SimulationError as exc:
+                raise SimulationError(f"{where}: {exc}") from None
+        if header is None:
+            raise SimulationError(f"{p}: a multi-channel table needs a header t,CHANNEL,...; "
+                                  "or name the channel (CHANNEL:table:FILE)")
+        out = cls()
+        for k, name in enumerate(header[1:], start=1):
+            try:
+                out = out + cls.table(name, arr[:, 0], arr[:, k])
+            except SimulationError as exc:
+                raise SimulationError(f"{where}: {exc}") from None
+        return out
+
+
+def parse_command(spec: str | Command | Signal | Iterable[str] | None,
+                  *, base_dir: str | os.PathLike[str] | None = None) -> Command:
+    """A :class:`Command` from a SPEC string (syntax in ``SPEC_HELP``), or pass one through.
+
+    Parameters
+    ----------
+    spec : str, Command, Signal, iterable of str, or None
+        ``"stabilizer:step:-5@1"``; several items comma-separated, or a list of
+        SPEC strings.  ``None`` or ``"none"``: no command.
+    base_dir : path, optional
+        Directory against which relative table file names are resolved.
+
+    Raises
+    ------
+    SimulationError
+        A malformed item (what was received and the expected form), a negative
+        time, a non-positive duration or frequency.
+
+    Examples
+    --------
+    >>> from aeroftc import parse_command
+    >>> parse_command("stabilizer:step:-5@1").signals[0]
+    Signal(channel='stabilizer', kind='step', amplitude_deg=-5.0, start_s=1.0, duration_s=None, frequency_hz=None)
+    """
+    if spec is None:
+        return Command()
+    if isinstance(spec, Command):
+        return spec
+    if isinstance(spec, Signal):
+        return Command((spec,))
+    if not isinstance(spec, str):
+        out = Command()
+        for item in spec:
+            out = out + parse_command(item, base_dir=base_dir)
+        return out
+    text = spec.strip()
+    if text.lower() in ("", "none"):
+        return Command()
+    out = Command()
+    for item in (s.strip() for s in text.split(",")):
+        if not item:
+            raise SimulationError(f"command {spec!r} has an empty item; expected items "
+                                  "CHANNEL:KIND:ARGS[@T0] separated by commas")
+        out = out + _parse_item(item, base_dir)
+    return out
+
+
+_FORMS = {"step": "CHANNEL:step:A[@T0]", "pulse": "CHANNEL:pulse:A:W[@T0]",
+          "doublet": "CHANNEL:doublet:A:W[@T0]", "ramp": "CHANNEL:ramp:A:T[@T0]",
+          "sine": "CHANNEL:sine:A:F[:D][@T0]", "table": "CHANNEL:table:FILE"}
+
+
+def _parse_item(item: str, base_dir: str | os.PathLike[str] | None) -> Command:
+    def resolve(path: str) -> Path:
+        p = Path(path.strip())
+        return p if p.is_absolute() or base_dir is None else Path(base_dir) / p
+
+    head, sep, rest = item.partition(":")
+    if not sep:
+        raise SimulationError(f"command item {item!r} is malformed; expected "
+                              "CHANNEL:KIND:ARGS[@T0], e.g. stabilizer:step:-5@1")
+    channel = head.strip()
+    if channel == "csv":
+        return Command.from_csv(resolve(rest))
+    kind, sep, args = rest.partition(":")
+    kind = kind.strip().lower()
+    if kind not in _KINDS:
+        raise SimulationError(f"command item {item!r}: unknown kind {kind!r}; expected one of "
+                              f"{', '.join(_KINDS)} (e.g. stabilizer:step:-5@1)")
+    if not channel:
+        raise SimulationError(f"command item {item!r} has no channel; expected {_FORMS[kind]}")
+    if kind == "table":
+        if not args.strip():
+            raise SimulationError(f"command item {item!r}: no file; expected {_FORMS[kind]}")
+        return Command.from_csv(resolve(args), channel)
+    body, at_sep, at = args.rpartition("@") if "@" in args else (args, "", "")
+    t0 = _number(at.strip(), "start time", item) if at_sep else 0.0
+    if t0 < 0:
+        raise SimulationError(f"command item {item!r} starts at {t0:g} s; expected a start "
+                              "time >= 0")
+    parts = [p.strip() for p in body.split(":")] if body.strip() else []
+    want = {"step": (1, 1), "pulse": (2, 2), "doublet": (2, 2), "ramp": (2, 2),
+            "sine": (2, 3)}[kind]
+    if not want[0] <= len(parts) <= want[1]:
+        raise SimulationError(f"command item {item!r} has {len(parts)} argument(s); expected "
+                              f"{_FORMS[kind]}")
+    nums = [_number(p, "argument", item) for p in parts]
+    if kind == "step":
+        return Command.step(channel, nums[0], at=t0)
+    if kind == "sine":
+        return Command.sine(channel, nums[0], nums[1], at=t0,
+                            duration_s=nums[2] if len(nums) > 2 else None)
+    return getattr(Command, kind)(channel, nums[0], nums[1], at=t0)  # type: ignore[no-any-return]
+
+
+# ---------------------------------------------------------------------------
+# control laws
+# ---------------------------------------------------------------------------
+@dataclass(frozen=True, eq=False)
+class ControlLaw:
+    """A feedback law ``u_fb = −K y`` on chosen outputs or states, added to the pilot command.
+
+    The feedback enters the channels *before* ``H`` (``u_p = H (u_pilot + u_fb)``)
+    and then the limits, so saturation can break the loop.  The law is digital:
+    it samples its measurements at every simulation step; a continuous
+    python-control ``StateSpace`` is discretised by zero-order hold at the step
+    (``control.c2d(..., 'zoh')``), a discrete one must have the simulation step.
+
+    Parameters
+    ----------
+    K : array_like, shape (len(channels), len(measure)), or control.StateSpace
+        Static gain (deg of channel per unit of measurement) or a state-space
+        controller with ``len(measure)`` inputs and ``len(channels)`` outputs.
+        Negative feedback (python-control / MATLAB ``L = K P``).
+    measure : sequence of str
+        Names of model outputs or states the law reads (outputs looked up first).
+    channels : sequence of str
+        Channels (surface names) the law commands.
+    name : str
+        A label.
+
+    Examples
+    --------
+    A pitch damper on the elevators (``ω_z' = −0.3378 δ_e + …``, so a damper
+    needs a *negative* gain here):
+
+    >>> from aeroftc import ControlLaw
+    >>> law = ControlLaw([[-2.0], [-2.0]], measure=["omega_z"],
+    ...                  channels=["elevator_left", "elevator_right"])
+    >>> law.n_states
+    0
+    """
+
+    K: Any
+    measure: tuple[str, ...]
+    channels: tuple[str, ...]
+    name: str = "control law"
+
+    def __post_init__(self) -> None:
+        for attr in ("measure", "channels"):
+            v = getattr(self, attr)
+            if isinstance(v, str):
+                v = (v,)
+            v = tuple(v)
+            if not v or not all(isinstance(s, str) and s for s in v):
+                raise SimulationError(f"ControlLaw {attr} is {v!r}; expected a non-empty list of "
+                                      "names")
+            if len(set(v)) != len(v):
+                raise SimulationError(f"ControlLaw {attr} {v!r} names a signal twice")
+            object.__setattr__(self, attr, v)
+        q, r = len(self.measure), len(self.channels)
+        if _is_statespace(self.K):
+            sys = self.K
+            if sys.ninputs != q or sys.noutputs != r:
+                raise SimulationError(
+                    f"ControlLaw: the controller has {sys.ninputs} input(s) and {sys.noutputs} "
+                    f"output(s); expected {q} input(s) (measure) and {r} output(s) (channels)")
+        else:
+            K = finite_matrix(self.K, "K", error=SimulationError, where="ControlLaw")
+            if K.shape != (r, q):
+                raise SimulationError(f"ControlLaw: K has shape {K.shape}; expected ({r}, {q}) = "
+                                      "(channels, measure)")
+            K.setflags(write=False)
+            object.__setattr__(self, "K", K)
+
+    @property
+    def n_states(self) -> int:
+        """Controller order (0 for a static gain)."""
+        return int(self.K.nstates) if _is_statespace(self.K) else 0
+
+    def discrete(self, dt: float) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """``(Ac, Bc, Cc, Dc)`` of the law sampled at ``dt`` (ZOH for a continuous one)."""
+        q, r = len(self.measure), len(self.channels)
+        if not _is_statespace(self.K):
+            return np.zeros((0, 0)), np.zeros((0, q)), np.zeros((r, 0)), np.asarray(self.K)
+        import control
+
+        sys = self.K
+        if sys.isdtime(strict=True):
+            if sys.dt is not True and not math.isclose(float(sys.dt), dt, rel_tol=1e-9):
+                raise SimulationError(f"ControlLaw {self.name!r}: discrete controller has "
+                                      f"dt={sys.dt} s but the simulation step is {dt} s; pass "
+                                      f"dt={sys.dt} or a continuous controller")
+            d = sys
+        else:
+            d = control.c2d(sys, dt, method="zoh")
+        return (np.asarray(d.A, float), np.asarray(d.B, float), np.asarray(d.C, float),
+                np.asarray(d.D, float))
+
+
+def _is_statespace(obj: object) -> bool:
+    return all(hasattr(obj, a) for a in ("A", "B", "C", "D", "ninputs", "noutputs", "nstates"))
+
+
+# ---------------------------------------------------------------------------
+# results
+# ---------------------------------------------------------------------------
+@dataclass(frozen=True)
+class LimitUse:
+    """How one surface used its travel during a run.
+
+    Attributes
+    ----------
+    surface : str
+    lower_deg, upper_deg : float
+        Position limits.
+    time_on_limit_s : float
+        Total time the demand lay beyond a limit, so the actuator was driven
+        against the stop (samples × dt).
+    intervals : tuple of (start_s, end_s, side)
+        Those periods, ``side`` ``"upper"`` or ``"lower"``.
+    time_rate_limited_s : float
+        Total time the rate limit clipped the command.
+    peak_ratio : float
+        Largest demand / limit on the side demanded (``inf`` when a limit of 0
+        is crossed, e.g. spoilers 0…55 asked for a negative deflection; 0 when unlimited).
+        At most 1 means the demand never left the limits.
+    peak_demand_deg : float
+        The demand at that peak (signed).
+    max_demand_deg, min_demand_deg : float
+        Extremes of the demand.
+    """
+
+    surface: str
+    lower_deg: float
+    upper_deg: float
+    time_on_limit_s: float
+    intervals: tuple[tuple[float, float, str], ...]
+    time_rate_limited_s: float
+    peak_ratio: float
+    peak_demand_deg: float
+    max_demand_deg: float
+    min_demand_deg: float
+
+    @property
+    def within_limits(self) -> bool:
+        """The demand never left the position limits."""
+        return not self.intervals
+
+    def to_dict(self) -> dict[str, Any]:
+        """JSON-ready (non-finite numbers become None)."""
+        def fin(x: float) -> float | None:
+            return float(x) if math.isfinite(x) else None
+
+        return {"surface": self.surface, "lower_deg": fin(self.lower_deg),
+                "upper_deg": fin(self.upper_deg), "time_on_limit_s": self.time_on_limit_s,
+                "intervals": [list(iv) for iv in self.intervals],
+                "time_rate_limited_s": self.time_rate_limited_s,
+                "peak_ratio": fin(self.peak_ratio), "peak_demand_deg": self.peak_demand_deg,
+                "max_demand_deg": self.max_demand_deg, "min_demand_deg": self.min_demand_deg,
+                "within_limits": self.within_limits}
+
+
+@dataclass(frozen=True, eq=False)
+class SimulationResult:
+    """One simulated run.
+
+    Attributes
+    ----------
+    label : str
+        Scenario label.
+    model : str
+    time : ndarray, shape (N,)
+        ``0, dt, …, t_final``.
+    states : ndarray, shape (N, m)
+        Aircraft states (model units, see the module docstring).
+    outputs : ndarray, shape (N, p)
+        ``y = C x + D δ``.
+    pilot_deg : ndarray, shape (N, n)
+        Pilot command per channel.
+    feedback_deg : ndarray, shape (N, n)
+        Control-law contribution per channel (zeros without a law).
+    demand_deg : ndarray, shape (N, n)
+        Commanded surface deflections ``H (pilot + feedback)`` (or the allocator's).
+    deflection_deg : ndarray, shape (N, n)
+        Actual deflections (after limits, rate limits and actuator lags).
+    state_names, output_names, surfaces : tuple of str
+    failure : Failure
+    H : ndarray or None
+        The reconfiguration matrix (None when an allocator was used).
+    limit_use : tuple of LimitUse
+        Per surface.
+    dt : float
+    """
+
+    label: str
+    model: str
+    time: np.ndarray
+    states: np.ndarray
+    outputs: np.ndarray
+    pilot_deg: np.ndarray
+    feedback_deg: np.ndarray
+    demand_deg: np.ndarray
+    deflection_deg: np.ndarray
+    state_names: tuple[str, ...]
+    output_names: tuple[str, ...]
+    surfaces: tuple[str, ...]
+    failure: Failure
+    H: np.ndarray | None
+    limit_use: tuple[LimitUse, ...]
+    dt: float
+
+    @property
+    def within_limits(self) -> bool:
+        """Every surface's demand stayed inside its position limits."""
+        return all(u.within_limits for u in self.limit_use)
+
+    def state(self, name: str) -> np.ndarray:
+        """Time history of state (or, failing that, output) ``name``."""
+        if name in self.state_names:
+            return self.states[:, self.state_names.index(name)]
+        if name in self.output_names:
+            return self.outputs[:, self.output_names.index(name)]
+        raise SimulationError(f"unknown state {name!r}; known states: "
+                              f"{', '.join(self.state_names)}")
+
+    def _surface(self, name: str) -> int:
+        if name not in self.surfaces:
+            raise SimulationError(f"unknown surface {name!r}; known surfaces: "
+                                  f"{', '.join(self.surfaces)}")
+        return self.surfaces.index(name)
+
+    def deflection(self, name: str) -> np.ndarray:
+        """Actual deflection (deg) of surface ``name``."""
+        return self.deflection_deg[:, self._surface(name)]
+
+    def demand(self, name: str) -> np.ndarray:
+        """Commanded deflection (deg) of surface ``name``."""
+        return self.demand_deg[:, self._surface(name)]
+
+    def use(self, name: str) -> LimitUse:
+        """The :class:`LimitUse` of surface ``name``."""
+        return self.limit_use[self._surface(name)]
+
+    def deviation_from(self, reference: SimulationResult,
+                       names: Sequence[str] | None = None) -> dict[str, float]:
+        """``max_t |x(t) − x_ref(t)| / max_t |x_ref(t)|`` per state (the measure used in the docs).
+
+        ``reference`` must have the same time grid.  A reference that stays at 0
+        gives ``inf`` for any difference (0 when both stay at 0).
+        """
+        if reference.time.shape != self.time.shape or not np.allclose(reference.time, self.time):
+            raise SimulationError("deviation_from: the two runs have different time grids; "
+                                  "simulate both with the same t_final and dt")
+        out = {}
+        for n in names or self.state_names:
+            a, b = self.state(n), reference.state(n)
+            diff, peak = float(np.max(np.abs(a - b))), float(np.max(np.abs(b)))
+            out[n] = diff / peak if peak > 0 else (0.0 if diff == 0 else math.inf)
+        return out
+
+    def to_dict(self, *, series: bool = True) -> dict[str, Any]:
+        """JSON-ready dictionary: summary, limit use and (``series=True``) the time histories."""
+        d: dict[str, Any] = {
+            "label": self.label, "model": self.model, "dt": self.dt,
+            "t_final": float(self.time[-1]), "samples": int(self.time.size),
+            "failed": list(self.failure.failed),
+            "effectiveness": self.failure.effectiveness.tolist(),
+            "H": None if self.H is None else self.H.tolist(),
+            "within_limits": self.within_limits,
+            "surfaces": list(self.surfaces), "states": list(self.state_names),
+            "limit_use": [u.to_dict() for u in self.limit_use],
+        }
+        if series:
+            d["series"] = {name: col.tolist() for name, col in self._columns()}
+        return d
+
+    def _columns(self) -> list[tuple[str, np.ndarray]]:
+        cols = [("t", self.time)]
+        cols += [(n, self.states[:, k]) for k, n in enumerate(self.state_names)]
+        if tuple(self.output_names) != tuple(self.state_names):
+            cols += [(f"y_{n}", self.outputs[:, k]) for k, n in enumerate(self.output_names)]
+        for prefix, arr in (("pilot", self.pilot_deg), ("feedback", self.feedback_deg),
+                            ("demand", self.demand_deg), ("deflection", self.deflection_deg)):
+            cols += [(f"{prefix}_{n}", arr[:, k]) for k, n in enumerate(self.surfaces)]
+        return cols
+
+    def to_csv(self, path: str | os.PathLike[str], *, overwrite: bool = False) -> Path:
+        """Write the time histories to a CSV file (one row per sample, header line first).
+
+        Columns: ``t``, the states, the outputs (when ``C ≠ I``), then
+        ``pilot_``, ``feedback_``, ``demand_``, ``deflection_`` per surface (deg).
+        An existing file is kept unless ``overwrite=True``; the write is atomic.
+        """
+        p = Path(path)
+        if p.exists() and not overwrite:
+            raise SimulationError(f"{p}: file exists; pass overwrite=True (CLI: --force) to "
+                                  "replace it")
+        cols = self._columns()
+        data = np.column_stack([c for _, c in cols])
+        fd, tmp = tempfile.mkstemp(dir=p.parent if str(p.parent) else ".", prefix=f".{p.name}.")
+        try:
+            with os.fdopen(fd, "w", encoding="utf-8", newline="") as fh:
+                w = csv.writer(fh)
+                w.writerow([n for n, _ in cols])
+                for row in data:
+                    w.writerow([repr(float(v)) for v in row])
+            os.replace(tmp, p)
+        except BaseException:
+            if os.path.exists(tmp):
+                os.unlink(tmp)
+            raise
+        return p
+
+
+@dataclass(frozen=True)
+class SimulationBatch(Sequence[SimulationResult]):
+    """The results of :func:`simulate_many`, in scenario order; index by position or label."""
+
+    results: tuple[SimulationResult, ...]
+    discretisations: int = 0
+
+    def __len__(self) -> int:
+        return len(self.results)
+
+    def __iter__(self) -> Iterator[SimulationResult]:
+        return iter(self.results)
+
+    def __getitem__(self, key: Any) -> Any:
+        if isinstance(key, str):
+            for r in self.results:
+                if r.label == key:
+                    return r
+            raise KeyError(f"no scenario labelled {key!r}; labels: "
+                           f"{', '.join(r.label for r in self.results)}")
+        return self.results[key]
+
+    @property
+    def labels(self) -> tuple[str, ...]:
+        """Scenario labels."""
+        return tuple(r.label for r in self.results)
+
+    def to_dict(self, *, series: bool = False) -> dict[str, Any]:
+        """JSON-ready: every result's :meth:`SimulationResult.to_dict`."""
+        return {"results": [r.to_dict(series=series) for r in self.results],
+                "discretisations": self.discretisations}
+
+
+# ---------------------------------------------------------------------------
+# scenarios and laws
+# ---------------------------------------------------------------------------
+Allocator = Callable[[np.ndarray], Any]
+
+
+@dataclass(frozen=True, eq=False)
+class Scenario:
+    """One run for :func:`simulate_many`.
+
+    Attributes
+    ----------
+    command : Command or SPEC str
+    failed : failure specification or None (see :func:`aeroftc.parse_failures`)
+    law : "none", "pinv", "selected", "xi=N", an ``(n, n)`` matrix, a
+        ReconfigurationStep, or None (= "none": ``H = I``)
+    controller : ControlLaw or None
+    allocator : callable or None (replaces ``law``)
+    x0 : initial state or None
+    label : str (default built from the parts)
+    """
+
+    command: Any = None
+    failed: Any = None
+    law: Any = None
+    controller: ControlLaw | None = None
+    allocator: Allocator | None = None
+    x0: Any = None
+    label: str = ""
+
+
+def scenarios(
+    commands: Sequence[Any] | Any,
+    *,
+    failures: Sequence[Any] = (None,),
+    laws: Sequence[Any] = ("none",),
+    controllers: Sequence[ControlLaw | None] = (None,),
+) -> list[Scenario]:
+    """The product failures × laws × controllers × commands as a list of :class:`Scenario`.
+
+    For the healthy aircraft (failure ``None``) every law is ``H = I``, so only
+    the first law is kept there (no duplicate runs).  A single command may be
+    passed bare.
+
+    Examples
+    --------
+    >>> from aeroftc import scenarios
+    >>> [s.label for s in scenarios("stabilizer:step:-5@1", failures=[None, "stabilizer"],
+    ...                             laws=["none", "pinv", "selected"])]
+    ['healthy', 'stabilizer failed, none', 'stabilizer failed, pinv', 'stabilizer failed, selected']
+    """
+    if isinstance(commands, str | Command | Signal):
+        commands = [commands]
+    cmds = list(commands)
+    out = []
+    for f, law, ctl, cmd in itertools.product(failures, laws, controllers, cmds):
+        if _is_healthy(f) and law is not laws[0]:
+            continue
+        parts = ["healthy" if _is_healthy(f) else f"{_failure_text(f)} failed"]
+        if not _is_healthy(f):
+            parts[0] += f", {_law_text(law)}"
+        if len(controllers) > 1:
+            parts.append(ctl.name if ctl is not None else "open loop")
+        if len(cmds) > 1:
+            parts.append(parse_command(cmd).spec())
+        out.append(Scenario(command=cmd, failed=f, law=law, controller=ctl,
+                            label="; ".join(parts)))
+    return out
+
+
+def _is_healthy(f: object) -> bool:
+    if f is None:
+        return True
+    if isinstance(f, str):
+        return f.strip().lower() in ("", "none")
+    if isinstance(f, Failure):
+        return bool(np.all(f.effectiveness == 1))
+    return False
+
+
+def _failure_text(f: object) -> str:
+    if isinstance(f, Failure):
+        return f.label()
+    if isinstance(f, str):
+        return f
+    if isinstance(f, Mapping):
+        return ",".join(f"{k}@{v:g}" for k, v in f.items())
+    if isinstance(f, Iterable) and not isinstance(f, np.ndarray):
+        return ",".join(map(str, f))
+    return "custom"
+
+
+def _law_text(law: object) -> str:
+    if law is None:
+        return "none"
+    if isinstance(law, str):
+        return law
+    if hasattr(law, "xi"):
+        return f"xi={law.xi}"  # type: ignore[attr-defined]
+    return "custom H"
+
+
+def resolve_law(model: Aircraft, failed: object, law: object) -> np.ndarray:
+    """The reconfiguration matrix ``H`` named by ``law`` for ``failed``.
+
+    ``"none"``/None: ``I`` (the failed aircraft without reconfiguration);
+    ``"pinv"``: paper 1's pseudo-inverse law (eq. 17, ``ξ = 0``); ``"selected"``:
+    the first admissible law of :func:`aeroftc.reconfigure`; ``"xi=N"``: step ``N``
+    (aeroftc numbering, see docs/papers.md); an ``(n, n)`` array or a
+    ReconfigurationStep: used as given.
+    """
+    n = model.n_surfaces
+    if law is None or isinstance(law, str) and law.strip().lower() == "none":
+        return np.eye(n)
+    if hasattr(law, "H") and hasattr(law, "xi"):
+        law = law.H  # type: ignore[attr-defined]
+    if not isinstance(law, str):
+        return finite_matrix(law, "H", error=SimulationError, shape=(n, n))
+    key = law.strip().lower()
+    from .reconfiguration import reconfigure
+
+    if key not in ("pinv", "selected") and not key.startswith("xi="):
+        raise SimulationError(f"unknown reconfiguration law {law!r}; expected none, pinv, "
+                              "selected or xi=N")
+    if _is_healthy(failed):
+        return np.eye(n)
+    rec = reconfigure(model, failed)
+    if key == "pinv":
+        return rec.steps[0].H
+    if key == "selected":
+        if rec.selected is None:
+            raise SimulationError(f"no admissible law for this failure ({rec.reason}); choose "
+                                  "xi=N or pinv")
+        return rec.selected.H
+    try:
+        xi = int(key[3:])
+    except ValueError:
+        raise SimulationError(f"reconfiguration law {law!r}: expected xi=N with an integer N"
+                              ) from None
+    if not 0 <= xi < len(rec.steps):
+        raise SimulationError(f"reconfiguration law {law!r}: xi must be 0..{len(rec.steps) - 1} "
+                              f"for this failure (rank {rec.rank})")
+    return rec.steps[xi].H
+
+
+# ---------------------------------------------------------------------------
+# the engine
+# ---------------------------------------------------------------------------
+_ZOH_CACHE: OrderedDict[tuple[bytes, bytes, float], tuple[np.ndarray, np.ndarray]] = \
+    OrderedDict()
+_ZOH_CACHE_SIZE = 64
+
+
+def zoh(Az: np.ndarray, Bz: np.ndarray, dt: float) -> tuple[np.ndarray, np.ndarray]:
+    """Exact zero-order-hold discretisation ``(Φ, Γ)`` by one matrix exponential (cached).
+
+    ``expm([[A, B], [0, 0]] dt) = [[Φ, Γ], [0, I]]`` (Van Loan's block formula).
+    """
+    key = (np.ascontiguousarray(Az).tobytes(), np.ascontiguousarray(Bz).tobytes(), float(dt))
+    hit = _ZOH_CACHE.get(key)
+    if hit is not None:
+        _ZOH_CACHE.move_to_end(key)
+        return hit
+    nz, nu = Bz.shape
+    M = np.zeros((nz + nu, nz + nu))
+    M[:nz, :nz] = Az * dt
+    M[:nz, nz:] = Bz * dt
+    E = scipy.linalg.expm(M)
+    Phi, Gam = E[:nz, :nz].copy(), E[:nz, nz:].copy()
+    Phi.setflags(write=False)
+    Gam.setflags(write=False)
+    _ZOH_CACHE[key] = (Phi, Gam)
+    if len(_ZOH_CACHE) > _ZOH_CACHE_SIZE:
+        _ZOH_CACHE.popitem(last=False)
+    return Phi, Gam
+
+
+@dataclass(frozen=True)
+class _Plant:
+    """Augmented linear part for one failure: ``z = [x; δ_lagged]``, input ``w`` (n)."""
+
+    Phi: np.ndarray
+    Gam: np.ndarray
+    lag: np.ndarray         # bool (n,)
+    m: int
+    decay: np.ndarray       # e^{-dt/τ} for lagged surfaces (n_l,)
+
+
+def _augment(model: Aircraft, f: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    A, Bf = model.A, model.B * f
+    m, n = Bf.shape
+    tau = np.zeros(n) if model.time_constants_s is None else np.asarray(model.time_constants_s)
+    lag = tau > 0
+    nl = int(lag.sum())
+    Az = np.zeros((m + nl, m + nl))
+    Bz = np.zeros((m + nl, n))
+    Az[:m, :m] = A
+    Az[:m, m:] = Bf[:, lag]
+    Bz[:m, ~lag] = Bf[:, ~lag]
+    li = np.flatnonzero(lag)
+    for j, k in enumerate(li):
+        Az[m + j, m + j] = -1.0 / tau[k]
+        Bz[m + j, k] = 1.0 / tau[k]
+    return Az, Bz, lag
+
+
+def _plant(model: Aircraft, f: np.ndarray, dt: float) -> _Plant:
+    Az, Bz, lag = _augment(model, f)
+    Phi, Gam = zoh(Az, Bz, dt)
+    m = model.n_states
+    tau = np.zeros(model.n_surfaces) if model.time_constants_s is None \
+        else np.asarray(model.time_constants_s)
+    return _Plant(Phi=Phi, Gam=Gam, lag=lag, m=m, decay=np.exp(-dt / tau[lag]))
+
+
+@dataclass
+class _Case:
+    """Resolved inputs of one scenario."""
+
+    label: str
+    failure: Failure
+    H: np.ndarray | None
+    allocator: Allocator | None
+    pilot: np.ndarray           # (N, n)
+    law: ControlLaw | None
+    x0: np.ndarray
+
+
+def _time_grid(t_final: object, dt: object) -> tuple[np.ndarray, float]:
+    try:
+        tf = float(t_final)  # type: ignore[arg-type]
+    except (TypeError, ValueError):
+        raise SimulationError(f"t_final is {t_final!r}; expected a number of seconds") from None
+    if not math.isfinite(tf) or tf <= 0:
+        raise SimulationError(f"t_final is {t_final!r} s; expected a positive number of seconds")
+    if dt is None:
+        h = DEFAULT_DT
+    else:
+        try:
+            h = float(dt)  # type: ignore[arg-type]
+        except (TypeError, ValueError):
+            raise SimulationError(f"dt is {dt!r}; expected a number of seconds") from None
+        if not math.isfinite(h) or h <= 0:
+            raise SimulationError(f"dt is {dt!r} s; expected a positive step in seconds")
+    steps = int(round(tf / h))
+    if steps < 1 or not math.isclose(steps * h, tf, rel_tol=1e-9, abs_tol=1e-12):
+        raise SimulationError(f"t_final={tf:g} s is not a whole number of steps dt={h:g} s; "
+                              "choose t_final as a multiple of dt")
+    if steps > 10_000_000:
+        raise SimulationError(f"t_final/dt = {steps} steps is too many; expected at most 1e7")
+    return np.arange(steps + 1) * h, h
+
+
+def _x0(model: Aircraft, x0: object) -> np.ndarray:
+    m = model.n_states
+    if x0 is None:
+        return np.zeros(m)
+    if isinstance(x0, Mapping):
+        out = np.zeros(m)
+        for k, v in x0.items():
+            if k not in model.states:  # type: ignore[operator]
+                raise SimulationError(f"x0 names the unknown state {k!r}; known states: "
+                                      f"{', '.join(model.states)}")  # type: ignore[arg-type]
+            out[model.states.index(k)] = float(v)  # type: ignore[union-attr]
+        if not np.all(np.isfinite(out)):
+            raise SimulationError("x0 has a non-finite value; expected finite numbers")
+        return out
+    return finite_vector(x0, "x0", error=SimulationError, size=m)
+
+
+def _measure_maps(model: Aircraft, law: ControlLaw) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """``(Mx, Md, E)``: measurement ``y = Mx x + Md δ``, channel map ``u_fb = E (…)``."""
+    m, n = model.n_states, model.n_surfaces
+    q = len(law.measure)
+    Mx, Md = np.zeros((q, m)), np.zeros((q, n))
+    for i, name in enumerate(law.measure):
+        if name in model.outputs:  # type: ignore[operator]
+            k = model.outputs.index(name)  # type: ignore[union-attr]
+            Mx[i], Md[i] = model.C[k], model.D[k]  # type: ignore[index]
+        elif name in model.states:  # type: ignore[operator]
+            Mx[i, model.states.index(name)] = 1.0  # type: ignore[union-attr]
+        else:
+            raise SimulationError(
+                f"ControlLaw {law.name!r} measures the unknown signal {name!r}; known outputs: "
+                f"{', '.join(model.outputs)}; states: {', '.join(model.states)}")  # type: ignore
+    E = np.zeros((n, len(law.channels)))
+    for j, ch in enumerate(law.channels):
+        if ch not in model.surfaces:  # type: ignore[operator]
+            raise SimulationError(f"ControlLaw {law.name!r} commands the unknown channel {ch!r}; "
+                                  f"known channels: {', '.join(model.surfaces)}")  # type: ignore
+        E[model.surfaces.index(ch), j] = 1.0  # type: ignore[union-attr]
+    return Mx, Md, E
+
+
+def _run_group(model: Aircraft, plant: _Plant, cases: list[_Case], dt: float,
+               N: int) -> list[dict[str, np.ndarray]]:
+    """Simulate scenarios sharing one discretisation, batched over the scenario axis."""
+    S = len(cases)
+    n, m = model.n_surfaces, plant.m
+    lo, hi = (np.asarray(v, float) for v in model.limits_deg)
+    rate = None if model.rate_limits_deg_s is None else np.asarray(model.rate_limits_deg_s)
+    if rate is not None and not np.any(np.isfinite(rate)):
+        rate = None
+    tau = np.zeros(n) if model.time_constants_s is None else np.asarray(model.time_constants_s)
+    lag, nl = plant.lag, int(plant.lag.sum())
+    # per-step clip of the rate: R dt for ideal actuators, R tau for lagged ones
+    step_room = None if rate is None else np.where(lag, rate * tau, rate * dt)
+    nz = m + nl
+    Phi_T, Gam_T = plant.Phi.T, plant.Gam.T
+    pilot = np.stack([c.pilot for c in cases])                  # (S, N, n)
+    Z = np.zeros((S, N, nz))
+    Z[:, 0, :m] = np.stack([c.x0 for c in cases])
+    W = np.zeros((S, N, n))                                      # actuator inputs
+    demand = np.zeros((S, N, n))
+    fb = np.zeros((S, N, n))
+    rate_hit = np.zeros((S, N, n), dtype=bool)
+    closed = any(c.law is not None for c in cases)
+    use_alloc = any(c.allocator is not None for c in cases)
+    Hs = np.stack([np.eye(n) if c.H is None else c.H for c in cases])  # (S, n, n)
+
+    if not closed and not use_alloc:
+        demand[:] = np.einsum("sij,skj->ski", Hs, pilot)
+        W[:] = np.clip(demand, lo, hi)
+        if step_room is not None:
+            prev = np.zeros((S, n))                              # ideal: last held input
+            dl = np.zeros((S, nl))                               # lagged actuator states
+            for k in range(N):
+                ref = prev.copy()
+                ref[:, lag] = dl
+                w = np.clip(W[:, k], ref - step_room, ref + step_room)
+                rate_hit[:, k] = w != W[:, k]
+                W[:, k] = w
+                prev = w
+                dl = plant.decay * dl + (1.0 - plant.decay) * w[:, lag]
+        _propagate(plant.Phi, plant.Gam, Z, W)
+    else:
+        # feedback (padded to a common controller order across the batch)
+        q = max((len(c.law.measure) for c in cases if c.law is not None), default=0)
+        r = max((len(c.law.channels) for c in cases if c.law is not None), default=0)
+        nc = max((c.law.n_states for c in cases if c.law is not None), default=0)
+        Ac, Bc = np.zeros((S, nc, nc)), np.zeros((S, nc, q))
+        Cc, Dc = np.zeros((S, r, nc)), np.zeros((S, r, q))
+        Mx, Md, E = np.zeros((S, q, m)), np.zeros((S, q, n)), np.zeros((S, n, r))
+        for s, c in enumerate(cases):
+            if c.law is None:
+                continue
+            a, b, cc, d = c.law.discrete(dt)
+            k1, qq, rr = a.shape[0], b.shape[1], cc.shape[0]
+            Ac[s, :k1, :k1], Bc[s, :k1, :qq], Cc[s, :rr, :k1], Dc[s, :rr, :qq] = a, b, cc, d
+            mx, md, e = _measure_maps(model, c.law)
+            Mx[s, :qq], Md[s, :qq], E[s, :, :rr] = mx, md, e
+        xc = np.zeros((S, nc))
+        z = Z[:, 0].copy()
+        prev = np.zeros((S, n))
+        ein = np.einsum
+        for k in range(N):
+            x = z[:, :m]
+            dact = prev.copy()
+            dact[:, lag] = z[:, m:]
+            y = ein("sqm,sm->sq", Mx, x) + ein("sqn,sn->sq", Md, dact)
+            ufb = -ein("snr,sr->sn", E, ein("src,sc->sr", Cc, xc) + ein("srq,sq->sr", Dc, y))
+            u = pilot[:, k] + ufb
+            if use_alloc:
+                d = np.empty((S, n))
+                for s, c in enumerate(cases):
+                    d[s] = _allocate(c, u[s], n) if c.allocator is not None else Hs[s] @ u[s]
+            else:
+                d = ein("sij,sj->si", Hs, u)
+            w = np.clip(d, lo, hi)
+            if step_room is not None:
+                ref = prev.copy()
+                ref[:, lag] = z[:, m:]
+                w2 = np.clip(w, ref - step_room, ref + step_room)
+                rate_hit[:, k] = w2 != w
+                w = w2
+            fb[:, k], demand[:, k], W[:, k] = ufb, d, w
+            if nc:
+                xc = ein("sij,sj->si", Ac, xc) + ein("siq,sq->si", Bc, y)
+            prev = w
+            if k + 1 < N:
+                z = z @ Phi_T + w @ Gam_T
+                Z[:, k + 1] = z
+    out = []
+    for s in range(S):
+        defl = W[s].copy()
+        defl[:, lag] = Z[s, :, m:]
+        out.append({"x": Z[s, :, :m], "pilot": pilot[s], "fb": fb[s], "demand": demand[s],
+                    "defl": defl, "rate_hit": rate_hit[s]})
+    return out
+
+
+def _propagate(Phi: np.ndarray, Gam: np.ndarray, Z: np.ndarray, W: np.ndarray) -> None:
+    """Fill ``Z[:, 1:]`` from ``Z[:, 0]`` with ``z_{k+1} = Φ z_k + Γ w_k`` (inputs known).
+
+    Done in blocks of ``L`` steps, each one matrix product: ``z_{b+i+1} = Φ^{i+1} z_b +
+    Σ_{j≤i} Φ^{i−j} Γ w_{b+j}`` — the same recursion, evaluated with fewer Python steps.
+    """
+    S, N, nz = Z.shape
+    n = W.shape[2]
+    if N < 2:
+        return
+    L = int(max(1, min(64, 128 // max(nz, 1), N - 1)))    # small blocks: fast BLAS calls
+    pows = np.empty((L + 1, nz, nz))
+    pows[0] = np.eye(nz)
+    for i in range(1, L + 1):
+        pows[i] = Phi @ pows[i - 1]
+    P = pows[1:].reshape(L * nz, nz)                            # rows: Φ^1 .. Φ^L
+    PG = np.concatenate([pows[:L] @ Gam, np.zeros((1, nz, n))])  # Φ^k Γ, k < L, then 0
+    i, j = np.meshgrid(np.arange(L), np.arange(L), indexing="ij")
+    T = PG[np.where(i >= j, i - j, L)].transpose(0, 2, 1, 3).reshape(L * nz, L * n)
+    PT, TT = np.ascontiguousarray(P.T), np.ascontiguousarray(T.T)
+    z = Z[:, 0]
+    for b in range(0, N - 1, L):
+        ll = min(L, N - 1 - b)
+        if ll < L:
+            PT, TT = np.ascontiguousarray(P[:ll * nz].T), np.ascontiguousarray(T[:ll * nz, :ll * n].T)
+        Xb = z @ PT + W[:, b:b + ll].reshape(S, ll * n) @ TT
+        Z[:, b + 1:b + 1 + ll] = Xb.reshape(S, ll, nz)
+        z = Z[:, b + ll]
+
+
+def _allocate(case: _Case, u: np.ndarray, n: int) -> np.ndarray:
+    try:
+        d = np.asarray(case.allocator(u.copy()), dtype=float)  # type: ignore[misc]
+    except SimulationError:
+        raise
+    except (TypeError, ValueError) as exc:
+        raise SimulationError(f"scenario {case.label!r}: the allocator failed on the command "
+                              f"{np.round(u, 6).tolist()} ({exc})") from None
+    if d.shape != (n,) or not np.all(np.isfinite(d)):
+        raise SimulationError(f"scenario {case.label!r}: the allocator returned {d!r}; expected "
+                              f"{n} finite surface demands (deg)")
+    return d
+
+
+def _limit_use(time: np.ndarray, demand: np.ndarray, rate_hit: np.ndarray, lo: np.ndarray,
+               hi: np.ndarray, surfaces: Sequence[str], dt: float) -> tuple[LimitUse, ...]:
+    out = []
+    for j, name in enumerate(surfaces):
+        d = demand[:, j]
+        l, h = float(lo[j]), float(hi[j])
+        tol_h = 1e-9 * max(1.0, abs(h) if math.isfinite(h) else 1.0)
+        tol_l = 1e-9 * max(1.0, abs(l) if math.isfinite(l) else 1.0)
+        over, under = d > h + tol_h, d < l - tol_l
+        intervals: list[tuple[float, float, str]] = []
+        for mask, side in ((over, "upper"), (under, "lower")):
+            if not mask.any():
+                continue
+            edges = np.diff(np.concatenate([[0], mask.astype(np.int8), [0]]))
+            starts, ends = np.flatnonzero(edges == 1), np.flatnonzero(edges == -1)
+            # sample k holds over [t_k, t_k + dt); the last sample (t_final) closes the run
+            intervals += [(float(time[a]), float(min(time[b - 1] + dt, time[-1])), side)
+                          for a, b in zip(starts, ends, strict=True)]
+        intervals.sort()
+        with np.errstate(divide="ignore", invalid="ignore"):
+            rh = np.where(d > 0, np.where(h > 0, d / h if math.isfinite(h) else 0.0,
+                                          np.where(d > tol_h, np.inf, 0.0)), 0.0)
+            rl = np.where(d < 0, np.where(l < 0, d / l if math.isfinite(l) else 0.0,
+                                          np.where(d < -tol_l, np.inf, 0.0)), 0.0)
+        ratio = np.maximum(rh, rl)
+        kpk = int(np.argmax(ratio))
+        out.append(LimitUse(
+            surface=name, lower_deg=l, upper_deg=h,
+            time_on_limit_s=round(float((over | under)[:-1].sum() * dt), 12), intervals=tuple(intervals),
+            time_rate_limited_s=round(float(rate_hit[:-1, j].sum() * dt), 12),
+            peak_ratio=float(ratio[kpk]), peak_demand_deg=float(d[kpk]),
+            max_demand_deg=float(d.max()), min_demand_deg=float(d.min())))
+    return tuple(out)
+
+
+def _resolve_case(model: Aircraft, sc: Scenario, time: np.ndarray) -> _Case:
+    failure = parse_failures(sc.failed, model.surfaces)  # type: ignore[arg-type]
+    if sc.allocator is not None:
+        if not callable(sc.allocator):
+            raise SimulationError(f"allocator is {sc.allocator!r}; expected a callable mapping "
+                                  "the command vector (n,) to surface demands (n,)")
+        if sc.law is not None and not (isinstance(sc.law, str) and sc.law == "none"):
+            raise SimulationError("pass either H (a reconfiguration law) or allocator, not both")
+        H = None
+    else:
+        H = resolve_law(model, failure, sc.law)
+    if sc.controller is not None and not isinstance(sc.controller, ControlLaw):
+        raise SimulationError(f"controller is {sc.controller!r}; expected an aeroftc.ControlLaw "
+                              "(a gain or StateSpace with measure= and channels=)")
+    cmd = parse_command(sc.command)
+    pilot = cmd.evaluate(time, model.surfaces)  # type: ignore[arg-type]
+    label = sc.label or _default_label(failure, sc)
+    return _Case(label=label, failure=failure, H=H, allocator=sc.allocator, pilot=pilot,
+                 law=sc.controller, x0=_x0(model, sc.x0))
+
+
+def _default_label(failure: Failure, sc: Scenario) -> str:
+    if not failure.failed:
+        return "healthy"
+    how = "allocator" if sc.allocator is not None else _law_text(sc.law)
+    return f"{failure.label()} failed, {how}"
+
+
+def _finish(model: Aircraft, case: _Case, raw: dict[str, np.ndarray], time: np.ndarray,
+            dt: float) -> SimulationResult:
+    lo, hi = (np.asarray(v, float) for v in model.limits_deg)
+    x, defl = raw["x"], raw["defl"]
+    y = x @ model.C.T + (defl * case.failure.effectiveness) @ model.D.T  # type: ignore[union-attr]
+    arrays = {k: np.ascontiguousarray(v) for k, v in
+              (("x", x), ("y", y), ("pilot", raw["pilot"]), ("fb", raw["fb"]),
+               ("demand", raw["demand"]), ("defl", defl))}
+    for a in arrays.values():
+        a.setflags(write=False)
+    t = time.copy()
+    t.setflags(write=False)
+    return SimulationResult(
+        label=case.label, model=model.name, time=t, states=arrays["x"], outputs=arrays["y"],
+        pilot_deg=arrays["pilot"], feedback_deg=arrays["fb"], demand_deg=arrays["demand"],
+        deflection_deg=arrays["defl"], state_names=tuple(model.states),  # type: ignore[arg-type]
+        output_names=tuple(model.outputs), surfaces=tuple(model.surfaces),  # type: ignore
+        failure=case.failure, H=case.H,
+        limit_use=_limit_use(time, raw["demand"], raw["rate_hit"], lo, hi,
+                             model.surfaces, dt),  # type: ignore[arg-type]
+        dt=dt)
+
+
+def _check_model(model: object) -> Aircraft:
+    if not isinstance(model, Aircraft):
+        raise SimulationError(f"model is {type(model).__name__}; expected an aeroftc.Aircraft "
+                              "(e.g. aeroftc.airliner() or aeroftc.load_model(path))")
+    return model
+
+
+def simulate_many(
+    model: Aircraft,
+    runs: Sequence[Scenario] | Scenario,
+    *,
+    t_final: float,
+    dt: float | None = None,
+) -> SimulationBatch:
+    """Simulate several scenarios at once (batched over scenarios, one time loop).
+
+    Scenarios that share a failure (hence ``B_f``) share one ZOH discretisation;
+    the batch runs every group's scenarios together in vectorised steps.
+
+    Parameters
+    ----------
+    model : Aircraft
+    runs : sequence of Scenario
+        E.g. from :func:`scenarios` (failures × laws × controllers × commands).
+    t_final, dt : float
+        As in :func:`simulate`.
+
+    Returns
+    -------
+    SimulationBatch
+        Results in the order of ``runs``; ``discretisations`` counts the distinct
+        ZOH discretisations used.
+
+    Examples
+    --------
+    >>> import aeroftc
+    >>> ac = aeroftc.airliner()
+    >>> runs = aeroftc.scenarios("stabilizer:step:-5@1", failures=[None, "stabilizer"],
+    ...                          laws=["pinv", "selected"])
+    >>> batch = aeroftc.simulate_many(ac, runs, t_final=10.0)
+    >>> batch.labels
+    ('healthy', 'stabilizer failed, pinv', 'stabilizer failed, selected')
+    >>> [r.within_limits for r in batch], batch.discretisations
+    ([True, False, True], 2)
+    """
+    model = _check_model(model)
+    if isinstance(runs, Scenario):
+        runs = [runs]
+    runs = list(runs)
+    if not runs:
+        raise SimulationError("simulate_many got no scenarios; expected at least one Scenario")
+    for r in runs:
+        if not isinstance(r, Scenario):
+            raise SimulationError(f"simulate_many: {r!r} is not a Scenario; build them with "
+                                  "aeroftc.Scenario(...) or aeroftc.scenarios(...)")
+    time, h = _time_grid(t_final, dt)
+    cases = [_resolve_case(model, sc, time) for sc in runs]
+    groups: dict[bytes, list[int]] = {}
+    for i, c in enumerate(cases):
+        groups.setdefault(c.failure.effectiveness.tobytes(), []).append(i)
+    results: list[SimulationResult | None] = [None] * len(cases)
+    for idx in groups.values():
+        plant = _plant(model, cases[idx[0]].failure.effectiveness, h)
+        # scenarios without feedback or allocator take the fast, precomputed-input path
+        fast = [i for i in idx if cases[i].law is None and cases[i].allocator is None]
+        slow = [i for i in idx if i not in fast]
+        for part in (fast, slow):
+            if not part:
+                continue
+            raws = _run_group(model, plant, [cases[i] for i in part], h, time.size)
+            for i, raw in zip(part, raws, strict=True):
+                results[i] = _finish(model, cases[i], raw, time, h)
+    return SimulationBatch(results=tuple(results), discretisations=len(groups))  # type: ignore
+
+
+def simulate(
+    model: Aircraft,
+    command: Command | str | Signal | Iterable[str] | None,
+    *,
+    failed: object = None,
+    H: object = None,
+    t_final: float,
+    dt: float | None = None,
+    controller: ControlLaw | None = None,
+    x0: object = None,
+    allocator: Allocator | None = None,
+    label: str = "",
+) -> SimulationResult:
+    """Simulate the aircraft under a pilot command with actuator limits (paper 1, Fig. 2).
+
+    Parameters
+    ----------
+    model : Aircraft
+        The linear model with its position limits (always applied) and, when
+        present, rate limits and first-order actuator time constants.
+    command : Command, SPEC str, list of SPEC str, or None
+        Pilot commands per channel in degrees (``"stabilizer:step:-5@1"``;
+        syntax in the module's ``SPEC_HELP`` and ``aeroftc simulate --help``).
+    failed : failure specification, optional
+        See :func:`aeroftc.parse_failures`: a failed surface (``f = 0``) has no
+        effectiveness, a partly failed one has its column of ``B`` scaled by ``f``.
+    H : (n, n) array, ReconfigurationStep, or "none"/"pinv"/"selected"/"xi=N", optional
+        Reconfiguration matrix, ``u_p = H u`` (eq. 3).  Default ``I``: with
+        ``failed`` that is the failed aircraft without reconfiguration.
+    t_final : float
+        End time (s); a whole number of steps.
+    dt : float, optional
+        Step (s), default :data:`DEFAULT_DT` = 0.01 (100 Hz).
+    controller : ControlLaw, optional
+        Feedback law acting through ``H`` and the limits.
+    x0 : array_like (m,) or {state: value}, optional
+        Initial state (actuators start at 0, the trim).
+    allocator : callable, optional
+        ``allocator(u) -> demands``: maps the channel command vector ``u`` (n,)
+        at each step to the surface deflection demands (n,), used instead of ``H``
+        (e.g. an online constrained allocation).  Called once per step.
+    label : str, optional
+        Scenario label (default built from the failure and law).
+
+    Returns
+    -------
+    SimulationResult
+
+    Raises
+    ------
+    SimulationError
+        Unknown channels or states, a malformed command, a non-positive
+        ``t_final``/``dt``, ``t_final`` not a multiple of ``dt``, both ``H`` and
+        ``allocator``, a controller of the wrong shape.
+
+    Examples
+    --------
+    The failed stabilizer with paper 1's pseudo-inverse law: the ailerons are
+    asked for about twice their travel.
+
+    >>> import aeroftc
+    >>> ac = aeroftc.airliner()
+    >>> res = aeroftc.simulate(ac, "stabilizer:step:-5@1", failed="stabilizer", H="pinv",
+    ...                        t_final=10.0)
+    >>> round(res.use("aileron_left").peak_ratio, 3), res.use("aileron_left").time_on_limit_s
+    (2.014, 9.0)
+    """
+    model = _check_model(model)
+    sc = Scenario(command=command, failed=failed, law=H, controller=controller,
+                  allocator=allocator, x0=x0, label=label)
+    return simulate_many(model, [sc], t_final=t_final, dt=dt)[0]  # type: ignore[no-any-return]
