@@ -148,3 +148,16 @@ def test_statespace_conversion() -> None:
     assert aeroftc.airliner().surface_index("rudder") == 3
     with pytest.raises(ModelError, match="known surfaces"):
         airliner().surface_index("canard")
+
+
+def test_from_statespace_round_trip() -> None:
+    ac = airliner()
+    back = Aircraft.from_statespace(ac.to_statespace(), lower_deg=ac.lower_deg,
+                                    upper_deg=ac.upper_deg)
+    np.testing.assert_array_equal(back.B, ac.B)
+    assert back.surfaces == ac.surfaces and back.states == ac.states
+    assert back.limits_of("spoiler_left") == (0.0, 55.0)
+    import control
+
+    with pytest.raises(ModelError, match="discrete"):
+        Aircraft.from_statespace(control.ss([[0.5]], [[1.0]], [[1.0]], [[0.0]], 0.1))

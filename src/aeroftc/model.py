@@ -210,6 +210,26 @@ class Aircraft:
         return self.lower_deg, self.upper_deg  # type: ignore[return-value]
 
     # -- conversions ---------------------------------------------------------
+    @classmethod
+    def from_statespace(cls, sys: Any, **kwargs: Any) -> Aircraft:
+        """An Aircraft from a continuous python-control ``StateSpace``.
+
+        Signal names are taken from the system; ``kwargs`` (limits, name, ...)
+        are passed to the constructor.
+        """
+        if getattr(sys, "dt", 0) not in (0, None):
+            raise ModelError(f"the StateSpace is discrete (dt={sys.dt}); an Aircraft is a "
+                             "continuous-time model")
+        for attr in ("A", "B", "C", "D"):
+            if not hasattr(sys, attr):
+                raise ModelError(f"expected a python-control StateSpace; got "
+                                 f"{type(sys).__name__} without {attr!r}")
+        names = {"states": list(sys.state_labels), "surfaces": list(sys.input_labels),
+                 "outputs": list(sys.output_labels)}
+        names.update({k: kwargs.pop(k) for k in list(kwargs) if k in names})
+        kwargs.setdefault("name", getattr(sys, "name", "aircraft") or "aircraft")
+        return cls(A=sys.A, B=sys.B, C=sys.C, D=sys.D, **names, **kwargs)
+
     def to_statespace(self) -> Any:
         """The model as a python-control ``StateSpace`` with named signals."""
         import control
