@@ -24,12 +24,64 @@ from .reconfiguration import (
     reconfigure,
     worst_case_deflection,
 )
+from .allocation import ALLOCATION_METHODS, Allocation, allocate
+from .constrained import ConstrainedReconfiguration, failure_envelope, reconfigure_within_limits
+from .front import FrontLaw, ParetoFront, pareto_front
+
+from .coverage import Coverage, CoverageEntry, coverage
+
+from .simulation import (
+    Command,
+    ControlLaw,
+    LimitUse,
+    Scenario,
+    Signal,
+    SimulationBatch,
+    SimulationResult,
+    parse_command,
+    scenarios,
+    simulate,
+    simulate_many,
+)
+
+from .lti import StateSpaceData, frequency_response
+from .loop import Loop, lateral_example, load_loop, save_loop
+from .methods import closed_loop_poles
 
 __version__ = "0.1.0"
 
 __all__ = [
+    "ALLOCATION_METHODS",
+    "Allocation",
+    "ConstrainedReconfiguration",
+    "FrontLaw",
+    "ParetoFront",
+    "allocate",
+    "failure_envelope",
+    "pareto_front",
+    "reconfigure_within_limits",
+    "Command",
+    "ControlLaw",
+    "LimitUse",
+    "Scenario",
+    "Signal",
+    "SimulationBatch",
+    "SimulationResult",
+    "parse_command",
+    "scenarios",
+    "simulate",
+    "simulate_many",
+    "Loop",
+    "StateSpaceData",
+    "closed_loop_poles",
+    "frequency_response",
+    "lateral_example",
+    "load_loop",
+    "save_loop",
     "AeroftcError",
     "Aircraft",
+    "Coverage",
+    "CoverageEntry",
     "Failure",
     "FailureError",
     "LoopError",
@@ -41,6 +93,7 @@ __all__ = [
     "WorstCase",
     "__version__",
     "airliner",
+    "coverage",
     "load_model",
     "parse_failures",
     "reconfigure",

@@ -7,6 +7,7 @@ API (no pyplot global state), so they are safe in scripts and servers.
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from typing import TYPE_CHECKING
 
 import numpy as np
@@ -15,8 +16,10 @@ if TYPE_CHECKING:
     from matplotlib.figure import Figure
 
     from .reconfiguration import Reconfiguration
+    from .simulation import SimulationResult
 
-__all__ = ["plot_power_error", "new_figure", "plot_coverage"]
+__all__ = ["plot_power_error", "new_figure", "plot_coverage",
+           "plot_simulation", "plot_simulation_comparison"]
 
 
 def new_figure(*, nrows: int = 1, ncols: int = 1, figsize: tuple[float, float] = (6.4, 4.4),
@@ -135,4 +138,132 @@ def plot_coverage(cov: object, *, value: str = "worst_ratio", ax: object = None)
     ax.set_yticks(range(n), names, fontsize=8)  # type: ignore[attr-defined]
     ax.set_title(f"Failure coverage: {cov.model} (diagonal = single failure, "  # type: ignore
                  "✕ = not compensable)", fontsize=9)
+    return fig
+
+
+# -- time simulation (issue 3) ----------------------------------------------
+_UNITS = {"V": "", "alpha": "deg", "theta": "deg", "beta": "deg", "gamma": "deg",
+          "omega_x": "deg/s", "omega_y": "deg/s", "omega_z": "deg/s"}
+
+
+def _shade_limits(ax: object, lo: float, hi: float) -> None:
+    """Draw a surface's limits: dashed lines, the region beyond them shaded red."""
+    y0, y1 = ax.get_ylim()  # type: ignore[attr-defined]
+    fin = [v for v in (lo, hi) if np.isfinite(v)]
+    if fin:
+        y0, y1 = min([y0, *fin]), max([y1, *fin])
+        pad = 0.06 * (y1 - y0 if y1 > y0 else 1.0)
+        y0, y1 = y0 - pad, y1 + pad
+        ax.set_ylim(y0, y1)  # type: ignore[attr-defined]
+    if np.isfinite(hi):
+        ax.axhspan(hi, y1, color="C3", alpha=0.12, lw=0)  # type: ignore[attr-defined]
+        ax.axhline(hi, color="C3", ls="--", lw=0.8)  # type: ignore[attr-defined]
+    if np.isfinite(lo):
+        ax.axhspan(y0, lo, color="C3", alpha=0.12, lw=0)  # type: ignore[attr-defined]
+        ax.axhline(lo, color="C3", ls="--", lw=0.8)  # type: ignore[attr-defined]
+
+
+def _state_label(name: str) -> str:
+    unit = _UNITS.get(name, "")
+    return f"{name} ({unit})" if unit else name
+
+
+def plot_simulation(result: SimulationResult, *, states: Sequence[str] | None = None,
+                    surfaces: Sequence[str] | None = None) -> Figure:
+    """States and surface deflections against time, the limit bands shaded.
+
+    Left column: the states (default: the four with the largest peak relative
+    to the largest).  Right column: each surface's actual deflection (solid) and
+    demand (dashed), with the region beyond its position limits shaded
+    (default: the surfaces that were asked to move).
+    """
+    if states is None:
+        peaks = np.max(np.abs(result.states), axis=0)
+        order = np.argsort(-peaks)
+        states = [result.state_names[k] for k in order[:4] if peaks[k] > 0] or \
+            list(result.state_names[:1])
+    if surfaces is None:
+        moved = np.max(np.abs(result.demand_deg), axis=0) > 1e-9
+        surfaces = [s for s, m in zip(result.surfaces, moved, strict=True) if m][:6] or \
+            list(result.surfaces[:1])
+    rows = max(len(states), len(surfaces))
+    fig, axes = new_figure(nrows=rows, ncols=2, figsize=(10.0, 1.9 * rows + 0.8),
+                           sharex=True, squeeze=False)
+    t = result.time
+    for i in range(rows):
+        for j in range(2):
+            ax = axes[i][j]  # type: ignore[index]
+            names = states if j == 0 else surfaces
+            if i >= len(names):
+                ax.set_visible(False)
+                continue
+            name = names[i]
+            if j == 0:
+                ax.plot(t, result.state(name), color="C0", lw=1.2)
+                ax.set_ylabel(_state_label(name), fontsize=8)
+            else:
+                use = result.use(name)
+                ax.plot(t, result.demand(name), color="C1", ls="--", lw=1.0, label="demand")
+                ax.plot(t, result.deflection(name), color="C0", lw=1.2, label="actual")
+                _shade_limits(ax, use.lower_deg, use.upper_deg)
+                ax.set_ylabel(f"{name} (deg)", fontsize=8)
+                if i == 0:
+                    ax.legend(fontsize=7, loc="best")
+            ax.grid(True, alpha=0.3)
+            ax.tick_params(labelsize=7)
+    for j in range(2):
+        axes[rows - 1][j].set_xlabel("t (s)", fontsize=8)  # type: ignore[index]
+    fig.suptitle(f"{result.model}: {result.label}", fontsize=10)
+    return fig
+
+
+def plot_simulation_comparison(
+    results: Sequence[SimulationResult], *,
+    states: Sequence[str] = ("alpha", "theta", "omega_z"),
+    surfaces: Sequence[str] = ("elevator_left", "aileron_left", "spoiler_left"),
+    title: str | None = None,
+) -> Figure:
+    """Several runs overlaid: paper 1's Fig. 2 (healthy / pseudo-inverse / approximate law).
+
+    Left column: the states of every run.  Right column: each run's actual
+    deflection (solid) and demand (dashed) per surface, with the region beyond
+    the limits shaded.  Runs must share the model's surfaces.
+    """
+    if not results:
+        raise ValueError("plot_simulation_comparison needs at least one result")
+    rows = max(len(states), len(surfaces))
+    fig, axes = new_figure(nrows=rows, ncols=2, figsize=(10.0, 2.1 * rows + 0.9),
+                           sharex=True, squeeze=False)
+    styles = ["-", "-", "-", "-."]
+    for i in range(rows):
+        for j in range(2):
+            ax = axes[i][j]  # type: ignore[index]
+            names = states if j == 0 else surfaces
+            if i >= len(names):
+                ax.set_visible(False)
+                continue
+            name = names[i]
+            for k, r in enumerate(results):
+                color = f"C{k}"
+                if j == 0:
+                    ax.plot(r.time, r.state(name), color=color, lw=1.3,
+                            ls=styles[k % len(styles)], label=r.label)
+                else:
+                    ax.plot(r.time, r.deflection(name), color=color, lw=1.3, label=r.label)
+                    ax.plot(r.time, r.demand(name), color=color, lw=0.9, ls="--")
+            if j == 0:
+                ax.set_ylabel(_state_label(name), fontsize=8)
+            else:
+                use = results[0].use(name)
+                _shade_limits(ax, use.lower_deg, use.upper_deg)
+                ax.set_ylabel(f"{name} (deg)", fontsize=8)
+            ax.grid(True, alpha=0.3)
+            ax.tick_params(labelsize=7)
+    axes[0][0].legend(fontsize=7, loc="best")  # type: ignore[index]
+    axes[0][1].text(0.01, 0.97, "solid: actual, dashed: demand; red: beyond the limits",  # type: ignore
+                    transform=axes[0][1].transAxes, fontsize=7, va="top")  # type: ignore
+    for j in range(2):
+        axes[rows - 1][j].set_xlabel("t (s)", fontsize=8)  # type: ignore[index]
+    fig.suptitle(title or f"{results[0].model}: " + " / ".join(r.label for r in results),
+                 fontsize=10)
     return fig

@@ -1,0 +1,531 @@
+"""Failure coverage: every combination of failed surfaces, reconfigured at once.
+
+For every set of up to ``k`` completely failed surfaces, :func:`coverage`
+answers the questions paper 1 leaves open for a single failure: what is the
+rank of ``B_f``, which law of the family (eq. 28) is selected, or why is the
+failure *not compensable*; its power ``μ`` (eq. 26) and error ``ε`` (eq. 27,
+the true residual ``‖B − B_f H‖_F``); the exact worst-case deflection ratio over
+the command envelope; and, when a control law is given, whether the
+reconfigured closed loop is stable and how large its disk margins are.
+
+The results are the same as :func:`aeroftc.reconfigure` called on each failure
+set (``tests/test_coverage.py`` checks every one of the airliner's 255 sets), but
+computed batched across failure sets: one stacked ``numpy.linalg.svd`` over an
+``(S, m, n)`` array, and the family, the selection and the worst-case
+deflections as array operations over ``(S, ξ)``.
+
+The set of *all* surfaces failed is reported as not compensable (``B_f = 0``)
+rather than raised as an error.
+"""
+
+from __future__ import annotations
+
+import csv
+import functools
+import io
+import itertools
+import math
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from .errors import ReconfigurationError
+from .model import Aircraft
+from .reconfiguration import DUPLICATE_RTOL, resolve_envelope, resolve_problem
+
+__all__ = ["Coverage", "CoverageEntry", "coverage"]
+
+
+@dataclass(frozen=True)
+class CoverageEntry:
+    """One failure set of a :class:`Coverage` run.
+
+    Attributes
+    ----------
+    failed : tuple of str
+        Names of the failed surfaces.
+    rank : int
+        Numerical rank of ``B_f``.
+    compensable : bool
+        An admissible law exists (paper 1's selection rule).
+    selected_xi : int or None
+        ``ξ`` of the selected law, None when not compensable.
+    mu, eps : float
+        Power and error of the selected law (``nan`` when not compensable).
+    worst_case_ratio : float
+        Worst-case needed/available deflection of the selected law over the
+        envelope (``nan`` when not compensable or no limits are known; ``inf``
+        when a surface with a limit at 0 is asked past it).
+    within_limits : bool or None
+        The selected law keeps every surface inside its limits for every
+        command in the envelope.
+    pinv_mu, pinv_eps, pinv_worst_case_ratio : float
+        The same for the pseudo-inverse law ``ξ = 0`` (eq. 17).
+    reason : str
+        Why the law was selected, or why none was.
+    stable : bool or None
+        Closed-loop stability of the reconfigured aircraft with the control
+        law (None without a law or when not compensable).
+    disk_margin : float or None
+        Multiloop input disk margin ``α`` (guaranteed, lower bound) of that loop.
+    """
+
+    failed: tuple[str, ...]
+    rank: int
+    compensable: bool
+    selected_xi: int | None
+    mu: float
+    eps: float
+    worst_case_ratio: float
+    within_limits: bool | None
+    pinv_mu: float
+    pinv_eps: float
+    pinv_worst_case_ratio: float
+    reason: str
+    stable: bool | None = None
+    disk_margin: float | None = None
+
+    def to_dict(self) -> dict[str, Any]:
+        """A JSON-ready dictionary (non-finite numbers as ``None``)."""
+        def fin(x: float | None) -> float | None:
+            return None if x is None or not math.isfinite(x) else float(x)
+
+        return {
+            "failed": list(self.failed), "rank": self.rank, "compensable": self.compensable,
+            "selected_xi": self.selected_xi, "mu": fin(self.mu), "eps": fin(self.eps),
+            "worst_case_ratio": fin(self.worst_case_ratio),
+            "worst_case_ratio_infinite": bool(self.worst_case_ratio == np.inf),
+            "within_limits": self.within_limits,
+            "pinv_mu": fin(self.pinv_mu), "pinv_eps": fin(self.pinv_eps),
+            "pinv_worst_case_ratio": fin(self.pinv_worst_case_ratio),
+            "stable": self.stable, "disk_margin": fin(self.disk_margin),
+            "reason": self.reason,
+        }
+
+
+CSV_COLUMNS = ("failed", "n_failed", "rank", "compensable", "selected_xi", "mu", "eps",
+               "worst_case_ratio", "within_limits", "pinv_mu", "pinv_eps",
+               "pinv_worst_case_ratio", "stable", "disk_margin", "reason")
+
+
+@dataclass(frozen=True, eq=False)
+class Coverage:
+    """Result of :func:`coverage`: every failure set, batched arrays and per-set entries.
+
+    Attributes
+    ----------
+    model : str
+    surfaces : tuple of str
+    max_failures : int
+    mu_max, eps_max : float
+        Admissible power (default ``‖B‖_F``) and error (``inf`` if not given).
+    eps_max_rel : float or None
+        Admissible error relative to each set's ``‖ΔB‖_F``, if given.
+    eps_limit : ndarray, shape (S,)
+        The admissible error actually applied to each set.
+    failed_mask : ndarray of bool, shape (S, n)
+        Row ``s``: which surfaces failed in set ``s`` (sets ordered by size, then
+        lexicographically by surface index).
+    rank : ndarray of int, shape (S,)
+    singular_values : ndarray, shape (S, min(m, n))
+    mu, eps : ndarray, shape (S, min(m, n))
+        ``μ(ξ)``, ``ε(ξ)`` of every law of every set (``nan`` for ``ξ >= rank``).
+    admissible, duplicate, within_limits : ndarray of bool, shape (S, min(m, n))
+    worst_case_ratio : ndarray, shape (S, min(m, n))
+        Worst-case needed/available deflection ratio of every law.
+    selected_xi : ndarray of int, shape (S,)
+        ``-1`` when not compensable.
+    H : ndarray, shape (S, n, n)
+        The selected law's reconfiguration matrix (``nan`` when not compensable).
+    stable : ndarray of object (bool or None), shape (S,)
+        Closed-loop verdicts with the control law (all None without a law).
+    disk_margin : ndarray, shape (S,)
+        Multiloop input disk margins with the control law (``nan`` without).
+    """
+
+    model: str
+    surfaces: tuple[str, ...]
+    max_failures: int
+    mu_max: float
+    eps_max: float
+    eps_max_rel: float | None
+    eps_limit: np.ndarray
+    failed_mask: np.ndarray
+    rank: np.ndarray
+    singular_values: np.ndarray
+    mu: np.ndarray
+    eps: np.ndarray
+    admissible: np.ndarray
+    duplicate: np.ndarray
+    worst_case_ratio: np.ndarray
+    within_limits: np.ndarray
+    selected_xi: np.ndarray
+    H: np.ndarray
+    stable: np.ndarray
+    disk_margin: np.ndarray
+
+    # -- access --------------------------------------------------------------
+    @functools.cached_property
+    def reasons(self) -> tuple[str, ...]:
+        """Why each set's law was selected, or why none was (the words of ``reconfigure``)."""
+        all_failed = self.failed_mask.all(axis=1)
+        return tuple(_reason(int(self.selected_xi[i]), self.mu[i], self.eps[i],
+                             int(self.rank[i]), self.mu_max, float(self.eps_limit[i]),
+                             bool(all_failed[i])) for i in range(len(self)))
+
+    def __len__(self) -> int:
+        return int(self.failed_mask.shape[0])
+
+    @property
+    def sets(self) -> tuple[tuple[str, ...], ...]:
+        """The failure sets, as tuples of surface names."""
+        names = np.array(self.surfaces, dtype=object)
+        return tuple(tuple(names[row]) for row in self.failed_mask)
+
+    @property
+    def compensable(self) -> np.ndarray:
+        """Boolean array, shape (S,): an admissible law was selected."""
+        return self.selected_xi >= 0
+
+    def index(self, failed: Sequence[str] | str) -> int:
+        """Row of the failure set ``failed`` (names, in any order)."""
+        names = [failed] if isinstance(failed, str) else list(failed)
+        if isinstance(failed, str) and "," in failed:
+            names = [t.strip() for t in failed.split(",") if t.strip()]
+        mask = np.zeros(len(self.surfaces), dtype=bool)
+        for nm in names:
+            if nm not in self.surfaces:
+                raise ReconfigurationError(f"unknown surface {nm!r}; known surfaces: "
+                                           f"{', '.join(self.surfaces)}")
+            mask[self.surfaces.index(nm)] = True
+        hit = np.flatnonzero((self.failed_mask == mask).all(axis=1))
+        if hit.size == 0:
+            raise ReconfigurationError(f"the failure set {sorted(names)} is not in this coverage "
+                                       f"run (max_failures={self.max_failures}); rerun with a "
+                                       "larger max_failures")
+        return int(hit[0])
+
+    def entry(self, i: int) -> CoverageEntry:
+        """The :class:`CoverageEntry` of row ``i``."""
+        sel = int(self.selected_xi[i])
+        r = int(self.rank[i])
+
+        def at(arr: np.ndarray, xi: int) -> float:
+            return float(arr[i, xi]) if 0 <= xi < r else float("nan")
+
+        wl = None
+        if sel >= 0 and not np.isnan(self.worst_case_ratio[i, sel]):
+            wl = bool(self.within_limits[i, sel])
+        st = self.stable[i]
+        dm = float(self.disk_margin[i])
+        return CoverageEntry(
+            failed=self.sets[i], rank=r, compensable=sel >= 0,
+            selected_xi=None if sel < 0 else sel,
+            mu=at(self.mu, sel), eps=at(self.eps, sel),
+            worst_case_ratio=at(self.worst_case_ratio, sel), within_limits=wl,
+            pinv_mu=at(self.mu, 0), pinv_eps=at(self.eps, 0),
+            pinv_worst_case_ratio=at(self.worst_case_ratio, 0),
+            reason=self.reasons[i], stable=None if st is None else bool(st),
+            disk_margin=None if np.isnan(dm) else dm)
+
+    @property
+    def entries(self) -> tuple[CoverageEntry, ...]:
+        """Every failure set as a :class:`CoverageEntry`."""
+        return tuple(self.entry(i) for i in range(len(self)))
+
+    def summary(self) -> dict[str, int]:
+        """Counts per number of failed surfaces: sets, compensable, within limits, stable."""
+        out: dict[str, int] = {}
+        n_failed = self.failed_mask.sum(axis=1)
+        for k in range(1, self.max_failures + 1):
+            rows = n_failed == k
+            comp = rows & self.compensable
+            sel = np.where(self.selected_xi >= 0, self.selected_xi, 0)
+            wl = self.within_limits[np.arange(len(self)), sel] & comp
+            out[f"{k}_sets"] = int(rows.sum())
+            out[f"{k}_compensable"] = int(comp.sum())
+            out[f"{k}_within_limits"] = int(wl.sum())
+            stable = np.array([s is True for s in self.stable])
+            out[f"{k}_stable"] = int((stable & comp).sum())
+        return out
+
+    # -- export --------------------------------------------------------------
+    def rows(self) -> list[dict[str, Any]]:
+        """One flat dictionary per failure set (the CSV columns)."""
+        out = []
+        for e in self.entries:
+            out.append({
+                "failed": "+".join(e.failed), "n_failed": len(e.failed), "rank": e.rank,
+                "compensable": e.compensable, "selected_xi": e.selected_xi,
+                "mu": e.mu, "eps": e.eps, "worst_case_ratio": e.worst_case_ratio,
+                "within_limits": e.within_limits, "pinv_mu": e.pinv_mu, "pinv_eps": e.pinv_eps,
+                "pinv_worst_case_ratio": e.pinv_worst_case_ratio, "stable": e.stable,
+                "disk_margin": e.disk_margin, "reason": e.reason,
+            })
+        return out
+
+    def to_csv(self, path: str | Path | None = None) -> str:
+        """The table as CSV text (written to ``path`` when given); empty cells for None/nan."""
+        buf = io.StringIO()
+        w = csv.writer(buf, lineterminator="\n")
+        w.writerow(CSV_COLUMNS)
+        for row in self.rows():
+            cells = []
+            for c in CSV_COLUMNS:
+                v = row[c]
+                if v is None or isinstance(v, float) and math.isnan(v):
+                    cells.append("")
+                elif isinstance(v, float):
+                    cells.append(repr(v) if math.isfinite(v) else ("inf" if v > 0 else "-inf"))
+                else:
+                    cells.append(str(v))
+            w.writerow(cells)
+        text = buf.getvalue()
+        if path is not None:
+            Path(path).write_text(text, encoding="utf-8")
+        return text
+
+    def to_dict(self) -> dict[str, Any]:
+        """A JSON-ready dictionary (the ``aeroftc coverage --json`` object)."""
+        return {
+            "model": self.model, "surfaces": list(self.surfaces),
+            "max_failures": self.max_failures, "mu_max": self.mu_max,
+            "eps_max": self.eps_max if math.isfinite(self.eps_max) else None,
+            "eps_max_rel": self.eps_max_rel,
+            "summary": self.summary(),
+            "sets": [e.to_dict() for e in self.entries],
+        }
+
+
+@functools.lru_cache(maxsize=32)
+def _failure_masks(n: int, max_failures: int) -> np.ndarray:
+    """Every set of 1..max_failures of n surfaces, by size then lexicographically (read-only)."""
+    combos = [c for k in range(1, max_failures + 1) for c in itertools.combinations(range(n), k)]
+    out = np.zeros((len(combos), n), dtype=bool)
+    rows = np.repeat(np.arange(len(combos)), [len(c) for c in combos])
+    out[rows, np.fromiter(itertools.chain.from_iterable(combos), dtype=int)] = True
+    out.setflags(write=False)
+    return out
+
+
+def _reason(sel: int, mu: np.ndarray, eps: np.ndarray, r: int, mu_lim: float,
+            eps_lim: float, all_failed: bool) -> str:
+    """The same words as :func:`aeroftc.reconfigure` (plus the rank-0 cases)."""
+    if r == 0:
+        if all_failed:
+            return ("not compensable: every surface has failed (B_f = 0); nothing is left to "
+                    "reconfigure onto")
+        return ("not compensable: the healthy surfaces have no effectiveness (rank(B_f) = 0); no "
+                "law can redistribute the failed channels")
+    if sel >= 0:
+        reason = f"xi={sel} is the first law with power mu={mu[sel]:.5g} <= mu_max={mu_lim:.5g}"
+        if np.isfinite(eps_lim):
+            reason += f" and error eps={eps[sel]:.3g} <= eps_max={eps_lim:.3g}"
+        return reason
+    ok = np.flatnonzero(mu[:r] <= mu_lim)
+    if ok.size == 0:
+        return (f"not compensable: no law has power <= mu_max={mu_lim:.5g} (smallest "
+                f"mu={mu[r - 1]:.5g} at xi={r - 1})")
+    k = int(ok[0])
+    return (f"not compensable: the first law within the power limit (xi={k}, mu={mu[k]:.5g}) "
+            f"has error eps={eps[k]:.3g} > eps_max={eps_lim:.3g}")
+
+
+def _batched_worst_case(H: np.ndarray, env: tuple[np.ndarray, np.ndarray],
+                        lims: tuple[np.ndarray, np.ndarray], rtol: float = 1e-9,
+                        ) -> tuple[np.ndarray, np.ndarray]:
+    """Worst-case ratio and within-limits flag of stacked laws ``H (..., n, n_cmd)``.
+
+    The same arithmetic as :func:`aeroftc.worst_case_deflection`, with the
+    within-limits test kept per law instead of over the whole stack.
+    """
+    clo, chi = env
+    lo, hi = lims
+    if np.all(np.isfinite(clo)) and np.all(np.isfinite(chi)):
+        # max_u (H u)_i = Σ_j max(H_ij lo_j, H_ij hi_j) = H⁺ hi + H⁻ lo (a box's vertex)
+        Hp, Hm = np.maximum(H, 0.0), np.minimum(H, 0.0)
+        dmax = Hp @ chi + Hm @ clo
+        dmin = Hp @ clo + Hm @ chi
+    else:
+        with np.errstate(invalid="ignore"):
+            a = np.where(H == 0, 0.0, H * clo)
+            b = np.where(H == 0, 0.0, H * chi)
+        dmax = np.maximum(a, b).sum(axis=-1)
+        dmin = np.minimum(a, b).sum(axis=-1)
+    tol_hi = rtol * np.where(np.isfinite(hi) & (hi != 0), np.abs(hi), 1.0) + 1e-9
+    tol_lo = rtol * np.where(np.isfinite(lo) & (lo != 0), np.abs(lo), 1.0) + 1e-9
+    with np.errstate(divide="ignore", invalid="ignore"):
+        r_hi = np.where(~np.isfinite(hi), 0.0,
+                        np.where(hi > 0, np.maximum(dmax, 0.0) / np.where(hi > 0, hi, 1.0),
+                                 np.where(dmax > tol_hi, np.inf, 0.0)))
+        r_lo = np.where(~np.isfinite(lo), 0.0,
+                        np.where(lo < 0, np.maximum(-dmin, 0.0) / np.where(lo < 0, -lo, 1.0),
+                                 np.where(dmin < -tol_lo, np.inf, 0.0)))
+    ratio = np.maximum(r_hi, r_lo).max(axis=-1)
+    inside = ((dmax <= hi + tol_hi) & (dmin >= lo - tol_lo)).all(axis=-1)
+    return ratio, inside
+
+
+def coverage(
+    model: Aircraft | np.ndarray | Sequence[Sequence[float]],
+    max_failures: int = 2,
+    *,
+    mu_max: float | None = None,
+    eps_max: float | None = None,
+    eps_max_rel: float | None = None,
+    rank_tol: float | None = None,
+    envelope: object = None,
+    limits: tuple[object, object] | None = None,
+    law: object = None,
+    law_outputs: Sequence[str] | None = None,
+    progress: Callable[[int, int], None] | None = None,
+) -> Coverage:
+    """Reconfigure every combination of up to ``max_failures`` failed surfaces.
+
+    Parameters
+    ----------
+    model : Aircraft or array_like, shape (m, n)
+        The aircraft, or a bare effectiveness matrix ``B`` (then ``limits``
+        gives the surface limits, if any).
+    max_failures : int
+        Largest number of simultaneously failed surfaces, ``1 .. n``
+        (``n`` gives all ``2^n - 1`` sets; the set of all surfaces is reported
+        as not compensable).
+    mu_max, eps_max, rank_tol, envelope, limits
+        As in :func:`aeroftc.reconfigure` (applied to every set).
+    eps_max_rel : float, optional
+        Admissible error as a fraction of each set's own ``‖ΔB‖_F`` (the
+        effectiveness lost: ``ε = ‖ΔB‖_F`` means nothing was recovered).  Set
+        ``s`` then uses ``eps_max = eps_max_rel · ‖ΔB_s‖_F`` (combined with
+        ``eps_max`` by the minimum when both are given).
+    law : controller, optional
+        A control law mapping the aircraft's outputs to the ``n`` pilot-command
+        channels; with it, every compensable set's reconfigured aircraft
+        (plant ``B_f H``, :func:`aeroftc.reconfigured_loop`) is closed with the
+        law and its stability and multiloop input disk margin reported.
+    law_outputs : sequence of str, optional
+        Passed to :func:`aeroftc.reconfigured_loop` (which outputs the law reads).
+    progress : callable(done, total), optional
+        Called as the closed-loop evaluations proceed (only with ``law``).
+
+    Returns
+    -------
+    Coverage
+
+    Examples
+    --------
+    >>> import aeroftc
+    >>> cov = aeroftc.coverage(aeroftc.airliner(), max_failures=1)
+    >>> len(cov), int(cov.compensable.sum())
+    (8, 8)
+    >>> e = cov.entry(cov.index("stabilizer"))
+    >>> e.selected_xi, round(e.mu, 4)
+    (3, 2.5912)
+    """
+    name, surfaces, B, _, lims = resolve_problem(model, None, limits)
+    m, n = B.shape
+    if isinstance(max_failures, bool) or not isinstance(max_failures, int | np.integer) \
+            or not 1 <= int(max_failures) <= n:
+        raise ReconfigurationError(f"max_failures is {max_failures!r}; expected an integer in "
+                                   f"1..{n} (the number of surfaces)")
+    kmax = int(max_failures)
+    if rank_tol is not None:
+        rank_tol = float(rank_tol)
+        if not rank_tol >= 0:
+            raise ReconfigurationError(f"rank_tol is {rank_tol!r}; expected a number >= 0")
+    for nm, v in (("mu_max", mu_max), ("eps_max", eps_max), ("eps_max_rel", eps_max_rel)):
+        if v is not None:
+            try:
+                fv = float(v)
+            except (TypeError, ValueError):
+                raise ReconfigurationError(f"{nm} is {v!r}; expected a number") from None
+            if np.isnan(fv) or fv < 0:
+                raise ReconfigurationError(f"{nm} is {v!r}; expected a number >= 0")
+    mu_lim = float(np.linalg.norm(B)) if mu_max is None else float(mu_max)
+    eps_lim = np.inf if eps_max is None else float(eps_max)
+    env = resolve_envelope(envelope, surfaces, lims)
+
+    mask = _failure_masks(n, kmax)                       # (S, n)
+    S, p = mask.shape[0], min(m, n)
+    f = (~mask).astype(float)
+    Bf = B[None, :, :] * f[:, None, :]                   # (S, m, n)
+    dB = B[None, :, :] - Bf
+    U, s, Vt = np.linalg.svd(Bf, full_matrices=True)     # stacked SVD
+    smax = s[:, 0]
+    tol = max(m, n) * np.finfo(float).eps * smax if rank_tol is None else np.full(S, rank_tol)
+    r = (s > tol[:, None]).sum(axis=1)                   # (S,)
+    j = np.arange(p)
+    live = j[None, :] < r[:, None]                       # (S, p): direction j kept at xi = 0
+    C = np.matmul(np.swapaxes(U[:, :, :p], 1, 2), dB)    # (S, p, n): u_jᵀ ΔB (eq. 10)
+    s_safe = np.where(live, s, 1.0)
+    G = np.where(live[:, :, None], C / s_safe[:, :, None], 0.0)   # Σ⁻¹ Uᵀ ΔB (eq. 12)
+    cumK = np.cumsum(Vt[:, :p, :, None] * G[:, :, None, :], axis=1)   # (S, p, n, n)
+    cs = np.cumsum((G * G).sum(axis=2), axis=1)          # (S, p): ‖G_{1:k}‖²
+    c_norm = np.linalg.norm(C, axis=2)                   # (S, p)
+    dB_norm = np.linalg.norm(dB, axis=(1, 2))            # (S,)
+
+    # Work in k-space (k = r - xi = number of kept directions, row k-1 of the cumulative
+    # sums), then reindex the small (S, p) results to xi.
+    keep = (~mask).astype(float)[:, None, :, None]       # zero the rows of failed surfaces
+    Hk = (cumK + np.eye(n)) * keep                       # (S, p, n, n): H with k = 1..p rows
+    resid = B[None, None] - np.matmul(Bf[:, None], Hk)   # (S, p, m, n)
+    eps_k = np.sqrt((resid * resid).sum(axis=(2, 3)))
+    if env is not None and lims is not None:
+        ratio_k, inside_k = _batched_worst_case(Hk, env, lims)
+    xi = j[None, :]                                      # (1, p)
+    valid = xi < r[:, None]                              # (S, p)
+    k_idx = np.clip(r[:, None] - xi - 1, 0, p - 1)       # row count k = r - xi, index k - 1
+    mu = np.where(valid, np.sqrt(np.take_along_axis(cs, k_idx, axis=1)), np.nan)
+    eps = np.where(valid, np.take_along_axis(eps_k, k_idx, axis=1), np.nan)
+    dup_row = np.take_along_axis(c_norm, np.clip(r[:, None] - xi, 0, p - 1), axis=1)
+    duplicate = valid & (xi > 0) & (dup_row <= DUPLICATE_RTOL
+                                    * np.maximum(dB_norm, 1e-300)[:, None])
+    eps_set = np.full(S, eps_lim)
+    if eps_max_rel is not None:
+        eps_set = np.minimum(eps_set, float(eps_max_rel) * dB_norm)
+    with np.errstate(invalid="ignore"):
+        admissible = valid & (mu <= mu_lim) & (eps <= eps_set[:, None])
+    selected = np.where(admissible.any(axis=1), np.argmax(admissible, axis=1), -1)
+
+    if env is not None and lims is not None:
+        ratio = np.where(valid, np.take_along_axis(ratio_k, k_idx, axis=1), np.nan)
+        inside = valid & np.take_along_axis(inside_k, k_idx, axis=1)
+    else:
+        ratio = np.full((S, p), np.nan)
+        inside = np.zeros((S, p), dtype=bool)
+
+    k_sel = np.clip(r - np.maximum(selected, 0) - 1, 0, p - 1)
+    Hsel = np.take_along_axis(Hk, k_sel[:, None, None, None], axis=1)[:, 0]
+    Hsel = np.where((selected >= 0)[:, None, None], Hsel, np.nan)
+
+    stable = np.full(S, None, dtype=object)
+    dmarg = np.full(S, np.nan)
+    if law is not None:
+        from .reconfigured import reconfigured_loop, reconfigured_stability
+
+        todo = np.flatnonzero(selected >= 0)
+        ac = model if isinstance(model, Aircraft) else None
+        if ac is None:
+            raise ReconfigurationError("a control law needs the aircraft's dynamics; pass an "
+                                       "Aircraft, not a bare B, with law=")
+        for done, i in enumerate(todo, start=1):
+            loop = reconfigured_loop(ac, law, Hsel[i], failed=mask[i], outputs=law_outputs)
+            res = reconfigured_stability(loop)
+            stable[i] = res.stable
+            dmarg[i] = res.disk_margin
+            if progress is not None:
+                progress(done, len(todo))
+
+    for arr in (mask, r, s, mu, eps, admissible, duplicate, ratio, inside, selected, Hsel,
+                eps_set):
+        arr.setflags(write=False)
+    return Coverage(
+        model=name, surfaces=tuple(surfaces), max_failures=kmax, mu_max=mu_lim,
+        eps_max=float(eps_lim), eps_max_rel=None if eps_max_rel is None else float(eps_max_rel),
+        eps_limit=eps_set, failed_mask=mask, rank=r, singular_values=s, mu=mu, eps=eps,
+        admissible=admissible, duplicate=duplicate, worst_case_ratio=ratio,
+        within_limits=inside, selected_xi=selected, H=Hsel, stable=stable,
+        disk_margin=dmarg)

@@ -1,0 +1,155 @@
+"""Failure coverage: batched results equal aeroftc.reconfigure() on every failure set.
+
+The reference is the one-set-at-a-time code path (``reconfigure``), which is
+itself tested against paper 1's printed numbers.  Tolerances: powers are
+compared to 1e-12 relative; errors to 1e-12 absolute in units of ‖B‖_F (the
+pseudo-inverse residual is round-off, ~1e-14, and the batched matmul rounds
+differently); selections, ranks, duplicate flags and reasons exactly.
+"""
+
+from __future__ import annotations
+
+import csv
+import io
+import json
+import math
+
+import numpy as np
+import pytest
+
+import aeroftc
+from aeroftc.coverage import coverage
+from aeroftc.errors import ReconfigurationError
+
+AC = aeroftc.airliner()
+NB = float(np.linalg.norm(AC.B))
+
+
+@pytest.fixture(scope="module")
+def cov_all() -> aeroftc.Coverage:
+    return coverage(AC, max_failures=8)
+
+
+def _check_against_reconfigure(cov, i, **kw):
+    fs = cov.sets[i]
+    e = cov.entry(i)
+    rec = aeroftc.reconfigure(AC, list(fs), **kw)
+    assert rec.rank == e.rank
+    assert rec.reason == e.reason
+    assert (rec.selected is None) == (not e.compensable)
+    for st in rec.steps:
+        assert cov.mu[i, st.xi] == pytest.approx(st.mu, rel=1e-12, abs=1e-15)
+        assert abs(cov.eps[i, st.xi] - st.eps) <= 1e-12 * NB
+        assert bool(cov.admissible[i, st.xi]) == st.admissible
+        assert bool(cov.duplicate[i, st.xi]) == (st.duplicate_of is not None)
+        wc = st.worst_case
+        assert bool(cov.within_limits[i, st.xi]) == wc.within_limits
+        if math.isinf(wc.worst_ratio):
+            assert cov.worst_case_ratio[i, st.xi] == np.inf
+        else:
+            assert cov.worst_case_ratio[i, st.xi] == pytest.approx(wc.worst_ratio, rel=1e-9)
+    assert np.all(np.isnan(cov.mu[i, rec.rank:]))
+    if rec.selected is not None:
+        assert e.selected_xi == rec.selected.xi
+        np.testing.assert_allclose(cov.H[i], rec.selected.H, rtol=1e-10, atol=1e-12 * NB)
+        assert e.within_limits == rec.selected.within_limits
+
+
+def test_all_255_sets_equal_reconfigure(cov_all) -> None:
+    assert len(cov_all) == 2 ** 8 - 1
+    for i, fs in enumerate(cov_all.sets):
+        if len(fs) == 8:
+            continue
+        _check_against_reconfigure(cov_all, i)
+
+
+def test_all_failed_is_not_compensable_not_an_error(cov_all) -> None:
+    i = cov_all.index(list(AC.surfaces))
+    e = cov_all.entry(i)
+    assert not e.compensable and e.rank == 0 and "every surface has failed" in e.reason
+    with pytest.raises(ValueError):       # the single-set path refuses it
+        aeroftc.reconfigure(AC, list(AC.surfaces))
+
+
+def test_counts_and_order() -> None:
+    cov = coverage(AC, max_failures=2)
+    assert len(cov) == 8 + 28
+    sizes = cov.failed_mask.sum(axis=1)
+    assert np.all(np.diff(sizes) >= 0)
+    assert cov.sets[8] == ("elevator_left", "elevator_right")
+    assert len(set(cov.sets)) == len(cov)
+
+
+def test_eps_max_and_eps_max_rel_equal_reconfigure() -> None:
+    cov = coverage(AC, 2, eps_max=0.5)
+    for i in range(len(cov)):
+        _check_against_reconfigure(cov, i, eps_max=0.5)
+    rel = coverage(AC, 2, eps_max_rel=0.25)
+    for i, fs in enumerate(rel.sets):
+        lim = 0.25 * float(np.linalg.norm(AC.B - AC.B * (~rel.failed_mask[i])))
+        assert rel.eps_limit[i] == pytest.approx(lim, rel=1e-14)
+        _check_against_reconfigure(rel, i, eps_max=float(rel.eps_limit[i]))
+
+
+def test_rudder_failures_not_compensable_with_relative_error_limit() -> None:
+    # The rudder is the only surface with real yaw authority (B[omega_y] = -3.146 vs
+    # |0.30| at most for the others): no admissible law recovers it.
+    cov = coverage(AC, 2, eps_max_rel=0.25)
+    for i, fs in enumerate(cov.sets):
+        assert cov.compensable[i] == ("rudder" not in fs), fs
+
+
+def test_mu_eps_monotone_in_xi(cov_all) -> None:
+    # Paper 1 (eqs. 24-25): mu never rises and eps never falls as xi grows.
+    for i in range(len(cov_all)):
+        r = int(cov_all.rank[i])
+        assert np.all(np.diff(cov_all.mu[i, :r]) <= 1e-12 * NB)
+        assert np.all(np.diff(cov_all.eps[i, :r]) >= -1e-12 * NB)
+
+
+def test_bare_B_with_limits_and_envelope() -> None:
+    B = np.array([[1.0, 1.0, 0.0], [0.0, 1.0, 1.0]])
+    lims = (np.array([-1.0, -1.0, -1.0]), np.array([1.0, 1.0, 1.0]))
+    cov = coverage(B, 1, limits=lims, envelope=0.5)
+    e = cov.entry(cov.index("u0"))
+    rec = aeroftc.reconfigure(B, "u0", limits=lims, envelope=0.5)
+    assert e.selected_xi == rec.selected.xi
+    assert e.worst_case_ratio == pytest.approx(rec.selected.worst_case.worst_ratio, rel=1e-12)
+    nolim = coverage(B, 1)
+    assert np.all(np.isnan(nolim.worst_case_ratio))
+    assert nolim.entry(0).within_limits is None
+
+
+def test_exports(cov_all) -> None:
+    text = cov_all.to_csv()
+    rows = list(csv.DictReader(io.StringIO(text)))
+    assert len(rows) == 255
+    st = rows[cov_all.index("stabilizer")]
+    assert st["selected_xi"] == "3" and float(st["mu"]) == pytest.approx(2.5912, abs=1e-4)
+    d = json.loads(json.dumps(cov_all.to_dict(), allow_nan=False))
+    assert len(d["sets"]) == 255 and d["summary"]["1_sets"] == 8
+    assert d["sets"][-1]["compensable"] is False
+
+
+@pytest.mark.parametrize("bad", [0, 9, 1.5, True, "2"])
+def test_bad_max_failures(bad) -> None:
+    with pytest.raises(ReconfigurationError, match="max_failures"):
+        coverage(AC, bad)
+
+
+def test_bad_limits_message() -> None:
+    with pytest.raises(ReconfigurationError, match="eps_max_rel"):
+        coverage(AC, 1, eps_max_rel=-1)
+    with pytest.raises(ReconfigurationError, match="not in this coverage"):
+        coverage(AC, 1).index(["rudder", "stabilizer"])
+    with pytest.raises(ReconfigurationError, match="unknown surface"):
+        coverage(AC, 1).index("flap")
+
+
+def test_heat_map(cov_all) -> None:
+    from aeroftc.plots import plot_coverage
+
+    fig = plot_coverage(coverage(AC, 2, eps_max_rel=0.25))
+    assert fig.axes
+    fig2 = plot_coverage(cov_all, value="mu")
+    assert fig2.axes
