@@ -190,6 +190,195 @@ def parse_fail_option(text: str) -> object:
     return out
 
 
+@app.command("demo")
+@handle_errors
+def demo_cmd(
+    out: Annotated[Path, typer.Option("--out", help="Report directory (index.html, "
+                                      "report.json, figures/, data/).")] = Path("aeroftc-report"),
+    force: Annotated[bool, typer.Option("--force", help="Replace an existing report "
+                                        "directory.")] = False,
+    model: ModelOpt = None,
+    fail_: Annotated[str | None, typer.Option(
+        "--fail", help="Failed surfaces, comma-separated (NAME@F for partial effectiveness); "
+        "default: stabilizer, paper 1's example. Required with --model.")] = None,
+    loop: Annotated[Path | None, typer.Option(
+        "--loop", help="Loop file (TOML) for the stability sections; default with the "
+        "built-in airliner: paper 2's lateral loop. Without it, a --model report skips "
+        "them.")] = None,
+) -> None:
+    """Run everything on one aircraft and write a readable report beside the papers' numbers."""
+    from rich.progress import BarColumn, Progress, SpinnerColumn, TextColumn, TimeElapsedColumn
+
+    from .report import SECTIONS, build_report, check_output_dir, write_report
+
+    if model is not None and fail_ is None:
+        raise fail("--model needs --fail NAMES (which surfaces failed on your aircraft), e.g. "
+                   "--model my.toml --fail rudder")
+    check_output_dir(out, force)            # refuse early, before minutes of work
+    ac = None if model is None else load_model(model)
+    failed = "stabilizer" if fail_ is None else parse_fail_option(fail_)
+    lp = None
+    if loop is not None:
+        from .loop import load_loop
+
+        lp = load_loop(loop)
+    progress = Progress(SpinnerColumn(), TextColumn("{task.description}"), BarColumn(),
+                        TextColumn("{task.completed}/{task.total}"), TimeElapsedColumn(),
+                        console=stdout, transient=False)
+    done: list[str] = []
+
+    def on_step(event: str, spec: Any, sec: Any) -> None:
+        if event == "start":
+            progress.update(task, description=f"{spec.title}…")
+        else:
+            progress.advance(task)
+            mark = "skipped" if sec.skipped else f"{sec.seconds:.1f} s"
+            done.append(spec.id)
+            progress.console.print(f"  [green]✓[/] {spec.title} ({mark})", highlight=False)
+
+    with progress:
+        task = progress.add_task("starting…", total=len(SECTIONS) + 1)
+        report = build_report(ac, failed, lp, on_step=on_step)
+        progress.update(task, description="writing the report…")
+        files = write_report(report, out, force=force)
+        progress.advance(task)
+        progress.update(task, description="done")
+    table = Table(title=report.title)
+    table.add_column("section")
+    table.add_column("result", overflow="fold")
+    table.add_column("s", justify="right")
+    for sec in report.sections:
+        table.add_row(sec.title, "skipped: " + sec.skipped if sec.skipped else sec.summary,
+                      f"{sec.seconds:.1f}")
+    stdout.print(table)
+    stdout.print(f"Report: {files.html}", highlight=False, soft_wrap=True)
+    stdout.print(f"Numbers: {files.json} and {len(files.csv)} CSV files in "
+                 f"{files.directory / 'data'}; figures in {files.directory / 'figures'}",
+                 highlight=False, soft_wrap=True)
+
+
+SIMULATE_HELP = """Simulate the aircraft under pilot commands with actuator limits (paper 1, Fig. 2).
+
+The linear part advances exactly (zero-order hold); position limits always, rate limits and actuator lags when the model has them. Prints per surface the peak demand over its limit and the time spent on a limit. Without --fail: the healthy aircraft.
+
+SPEC (--command): comma-separated items CHANNEL:KIND:ARGS\\[@T0]; angles in deg, times in s, T0 = start time (default 0); several items on one channel add up:
+
+  CHANNEL:step:A@T0          A from T0 on, e.g. stabilizer:step:-5@1
+
+  CHANNEL:pulse:A:W@T0       A during W s
+
+  CHANNEL:doublet:A:W@T0     +A for W s, then -A for W s
+
+  CHANNEL:ramp:A:T@T0        0 to A linearly over T s, then held
+
+  CHANNEL:sine:A:F\\[:D]@T0    A sin(2 pi F (t - T0)), F in Hz, for D s (default: to the end)
+
+  CHANNEL:table:FILE         CSV of time,deg rows (linear interpolation, ends held)
+
+  csv:FILE                   CSV with header t,CHANNEL,... (every column a table)
+
+Example: aeroftc simulate --fail stabilizer --reconfig selected --command stabilizer:step:-7.5@1 --t-final 20 --plot run.png
+"""  # noqa: E501 - help paragraphs are single lines so the terminal wraps them
+
+
+@app.command("simulate", help=SIMULATE_HELP)
+@handle_errors
+def simulate_cmd(
+    command: Annotated[list[str], typer.Option(
+        "--command", "-c", help="Pilot command SPEC (syntax above); repeat or comma-separate "
+        "for several channels.")],
+    model: ModelOpt = None,
+    fail_: Annotated[str | None, typer.Option(
+        "--fail", help="Failed surfaces, comma-separated (NAME@F for partial effectiveness "
+        "F in [0,1]); default none (the healthy aircraft).")] = None,
+    reconfig: Annotated[str, typer.Option(
+        "--reconfig", help="Reconfiguration law: none (the failed aircraft as is), pinv "
+        "(paper 1's pseudo-inverse, xi=0), selected (first admissible law), or xi=N.")] = "none",
+    t_final: Annotated[float, typer.Option("--t-final", help="End time (s).")] = 20.0,
+    dt: Annotated[float | None, typer.Option("--dt", help="Step (s); default 0.01.")] = None,
+    csv_out: Annotated[Path | None, typer.Option(
+        "--csv", help="Write the time histories to this CSV file.")] = None,
+    plot: Annotated[Path | None, typer.Option(
+        "--plot", help="Save a figure of states and deflections (PNG, PDF or SVG).")] = None,
+    force: Annotated[bool, typer.Option(
+        "--force", help="Replace existing --csv / --plot files.")] = False,
+    json_out: JsonOpt = False,
+) -> None:
+    from .simulation import simulate as _simulate
+
+    for path, opt in ((csv_out, "--csv"), (plot, "--plot")):
+        if path is not None and path.exists() and not force:
+            raise fail(f"{opt} {path}: file exists; pass --force to replace it")
+    if plot is not None and plot.suffix.lower() not in (".png", ".pdf", ".svg"):
+        raise fail(f"--plot {plot}: unknown figure type {plot.suffix!r}; expected a file "
+                   "name ending in .png, .pdf or .svg")
+    law = reconfig.strip().lower()
+    if law not in ("none", "pinv", "selected") and not law.startswith("xi="):
+        raise fail(f"--reconfig {reconfig!r} is unknown; expected none, pinv, selected or xi=N")
+    ac = load_aircraft(model)
+    failed = None if fail_ is None else parse_fail_option(fail_)
+    res = _simulate(ac, command, failed=failed, H=law, t_final=t_final, dt=dt,
+                    label=("healthy" if failed is None else
+                           f"{fail_} failed, reconfig {law}"))
+    written: dict[str, str] = {}
+    if csv_out is not None:
+        written["csv"] = str(res.to_csv(csv_out, overwrite=force))
+    if plot is not None:
+        import os
+        import tempfile
+
+        from .plots import plot_simulation
+
+        fig = plot_simulation(res)
+        fd, tmp = tempfile.mkstemp(dir=plot.parent if str(plot.parent) else ".",
+                                   prefix=f".{plot.name}.", suffix=plot.suffix)
+        os.close(fd)
+        try:
+            fig.savefig(tmp, dpi=110)
+            os.replace(tmp, plot)
+        finally:
+            if os.path.exists(tmp):
+                os.unlink(tmp)
+        written["plot"] = str(plot)
+    if json_out:
+        d = res.to_dict(series=False)
+        d["command"] = ",".join(command)
+        d["reconfig"] = law
+        d["peaks"] = {n: float(np.max(np.abs(res.states[:, k])))
+                      for k, n in enumerate(res.state_names)}
+        d["files"] = written
+        print_json(d)
+        return
+    table = Table(title=f"{ac.name}: {res.label} — {','.join(command)}, "
+                        f"{res.time[-1]:g} s at dt = {res.dt:g} s",
+                  caption="demand/limit > 1: asked past the stop (inf: past a limit of 0); "
+                          "surfaces never moved are not listed")
+    rated = ac.rate_limits_deg_s is not None
+    cols = ["surface", "limits (deg)", "demand (deg)", "demand/limit", "on limit (s)"]
+    for col in cols + (["rate-limited (s)"] if rated else []):
+        table.add_column(col, justify="left" if col == "surface" else "right",
+                         no_wrap=col == "surface")
+    for u in res.limit_use:
+        if max(abs(u.max_demand_deg), abs(u.min_demand_deg)) < 1e-9:
+            continue
+        row = [u.surface, f"{fmt(u.lower_deg, 4)} … {fmt(u.upper_deg, 4)}",
+               f"{fmt(u.min_demand_deg, 4)} … {fmt(u.max_demand_deg, 4)}",
+               fmt(u.peak_ratio, 4), fmt(u.time_on_limit_s, 4)]
+        table.add_row(*row, *([fmt(u.time_rate_limited_s, 4)] if rated else []))
+    stdout.print(table)
+
+    def peak(k: int) -> str:
+        v = float(np.max(np.abs(res.states[:, k])))
+        return fmt(v if v > 1e-9 else 0.0, 4)
+
+    peaks = ", ".join(f"{n} {peak(k)}" for k, n in enumerate(res.state_names))
+    stdout.print(f"peak |state|: {peaks}", highlight=False, soft_wrap=True)
+    stdout.print("all surfaces inside their limits" if res.within_limits else
+                 "some surface was asked past a limit", highlight=False)
+    for key, path in written.items():
+        stdout.print(f"{key}: {path}", highlight=False, soft_wrap=True)
+
+
 def main() -> None:  # pragma: no cover - console entry point convenience
     """Run the app (``python -m aeroftc``)."""
     app()

@@ -399,8 +399,9 @@ def parse_command(spec: str | Command | Signal | Iterable[str] | None,
     Examples
     --------
     >>> from aeroftc import parse_command
-    >>> parse_command("stabilizer:step:-5@1").signals[0]
-    Signal(channel='stabilizer', kind='step', amplitude_deg=-5.0, start_s=1.0, duration_s=None, frequency_hz=None)
+    >>> sig = parse_command("stabilizer:step:-5@1").signals[0]
+    >>> sig.channel, sig.kind, sig.amplitude_deg, sig.start_s
+    ('stabilizer', 'step', -5.0, 1.0)
     """
     if spec is None:
         return Command()
@@ -1231,7 +1232,8 @@ def _propagate(Phi: np.ndarray, Gam: np.ndarray, Z: np.ndarray, W: np.ndarray) -
     for b in range(0, N - 1, L):
         ll = min(L, N - 1 - b)
         if ll < L:
-            PT, TT = np.ascontiguousarray(P[:ll * nz].T), np.ascontiguousarray(T[:ll * nz, :ll * n].T)
+            PT = np.ascontiguousarray(P[:ll * nz].T)
+            TT = np.ascontiguousarray(T[:ll * nz, :ll * n].T)
         Xb = z @ PT + W[:, b:b + ll].reshape(S, ll * n) @ TT
         Z[:, b + 1:b + 1 + ll] = Xb.reshape(S, ll, nz)
         z = Z[:, b + ll]
@@ -1256,10 +1258,10 @@ def _limit_use(time: np.ndarray, demand: np.ndarray, rate_hit: np.ndarray, lo: n
     out = []
     for j, name in enumerate(surfaces):
         d = demand[:, j]
-        l, h = float(lo[j]), float(hi[j])
+        lw, h = float(lo[j]), float(hi[j])
         tol_h = 1e-9 * max(1.0, abs(h) if math.isfinite(h) else 1.0)
-        tol_l = 1e-9 * max(1.0, abs(l) if math.isfinite(l) else 1.0)
-        over, under = d > h + tol_h, d < l - tol_l
+        tol_l = 1e-9 * max(1.0, abs(lw) if math.isfinite(lw) else 1.0)
+        over, under = d > h + tol_h, d < lw - tol_l
         intervals: list[tuple[float, float, str]] = []
         for mask, side in ((over, "upper"), (under, "lower")):
             if not mask.any():
@@ -1273,13 +1275,14 @@ def _limit_use(time: np.ndarray, demand: np.ndarray, rate_hit: np.ndarray, lo: n
         with np.errstate(divide="ignore", invalid="ignore"):
             rh = np.where(d > 0, np.where(h > 0, d / h if math.isfinite(h) else 0.0,
                                           np.where(d > tol_h, np.inf, 0.0)), 0.0)
-            rl = np.where(d < 0, np.where(l < 0, d / l if math.isfinite(l) else 0.0,
+            rl = np.where(d < 0, np.where(lw < 0, d / lw if math.isfinite(lw) else 0.0,
                                           np.where(d < -tol_l, np.inf, 0.0)), 0.0)
         ratio = np.maximum(rh, rl)
         kpk = int(np.argmax(ratio))
         out.append(LimitUse(
-            surface=name, lower_deg=l, upper_deg=h,
-            time_on_limit_s=round(float((over | under)[:-1].sum() * dt), 12), intervals=tuple(intervals),
+            surface=name, lower_deg=lw, upper_deg=h,
+            time_on_limit_s=round(float((over | under)[:-1].sum() * dt), 12),
+            intervals=tuple(intervals),
             time_rate_limited_s=round(float(rate_hit[:-1, j].sum() * dt), 12),
             peak_ratio=float(ratio[kpk]), peak_demand_deg=float(d[kpk]),
             max_demand_deg=float(d.max()), min_demand_deg=float(d.min())))
