@@ -71,6 +71,7 @@ __all__ = [
     "Section",
     "SectionSpec",
     "build_report",
+    "check_output_dir",
     "render_html",
     "write_report",
 ]
@@ -267,7 +268,8 @@ class Report:
                 "seconds": s.seconds, "data": s.data, "paper": s.paper,
                 "notes": list(s.notes),
                 "tables": {t.name: {"caption": t.caption, "columns": list(t.columns),
-                                    "rows": [list(r) for r in t.rows]} for t in s.tables},
+                                    "rows": [[_table_cell(v) for v in r] for r in t.rows]}
+                           for t in s.tables},
                 "figures": [f"figures/{s.id}_{f.name}.png" for f in s.figures],
             } for s in self.sections},
         })
@@ -623,6 +625,14 @@ def _jsonable(obj: Any) -> Any:
     raise TypeError(f"cannot write {type(obj).__name__} to the report JSON")
 
 
+def _table_cell(x: Cell) -> Cell:
+    """A table cell for JSON: infinite floats as the strings ``"inf"``/``"-inf"`` (as in the
+    CSV), nan as None."""
+    if isinstance(x, float | np.floating) and not math.isfinite(x):
+        return None if math.isnan(x) else ("inf" if x > 0 else "-inf")
+    return x
+
+
 def format_cell(x: Cell) -> str:
     """How a table cell is shown: 5 significant digits, ``yes``/``no``, ``—`` for None.
 
@@ -652,8 +662,8 @@ def _csv_text(table: ReportTable) -> str:
     w = csv.writer(buf, lineterminator="\n")
     w.writerow(table.columns)
     for row in table.rows:
-        w.writerow(["" if v is None else (repr(float(v)) if isinstance(v, float) else v)
-                    for v in row])
+        w.writerow(["" if v is None or (isinstance(v, float) and math.isnan(v))
+                    else (repr(float(v)) if isinstance(v, float) else v) for v in row])
     return buf.getvalue()
 
 
@@ -764,8 +774,16 @@ def render_html(report: Report, figures_png: Mapping[str, bytes]) -> str:
 # --------------------------------------------------------------------------------------------
 
 
-def _check_target(out: Path, force: bool) -> bool:
-    """True when ``out`` exists (and may be replaced); raise when it must not be touched."""
+def check_output_dir(out: str | os.PathLike[str], force: bool = False) -> bool:
+    """True when ``out`` exists (and may be replaced); raise when it must not be touched.
+
+    Raises
+    ------
+    FileExistsError
+        ``out`` exists and ``force`` is false, is not a directory, or is a non-empty
+        directory that :func:`write_report` did not write (never replaced, even with force).
+    """
+    out = Path(out)
     if not out.exists() and not out.is_symlink():
         return False
     if not out.is_dir() or out.is_symlink():
@@ -804,7 +822,7 @@ def write_report(report: Report, out: str | os.PathLike[str], *, force: bool = F
         ``out`` exists and ``force`` is false, or ``out`` is not a directory aeroftc wrote.
     """
     out = Path(out).absolute()
-    exists = _check_target(out, force)
+    exists = check_output_dir(out, force)
     out.parent.mkdir(parents=True, exist_ok=True)
     stage = Path(tempfile.mkdtemp(prefix=f".{out.name}.tmp-", dir=out.parent))
     old: Path | None = None

@@ -1,0 +1,347 @@
+"""The demo report: every number in report.json against the library, recomputed here.
+
+The report is produced once, end to end, by ``aeroftc demo`` (typer's CliRunner).  Each
+section of ``report.json`` is then compared, number by number, with the library's own
+result recomputed in this file (a checker per section; a section without a checker fails
+:func:`test_every_section_is_checked`).  The papers' printed values are checked against
+numbers typed here from the papers (paper 1: Table 1 and the matrices H(0), H(2)).
+
+Tolerances: our numbers go through JSON as ``repr`` floats, which round-trips exactly,
+so the library comparison uses rtol 1e-12 (only to absorb a different summation order if a
+library function is vectorised differently between calls).  Paper comparisons use half a
+unit of the last printed digit.
+"""
+
+from __future__ import annotations
+
+import csv
+import json
+import math
+from collections.abc import Callable
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pytest
+from typer.testing import CliRunner
+
+import aeroftc
+from aeroftc import report as report_mod
+from aeroftc.cli import app
+
+RTOL = 1e-12
+ATOL = 1e-14
+runner = CliRunner()
+
+
+# ------------------------------------------------------------------------------------------
+# helpers
+# ------------------------------------------------------------------------------------------
+
+def plain(obj: Any) -> Any:
+    """The expected value in JSON form: arrays to lists, non-finite floats to None."""
+    if isinstance(obj, np.ndarray):
+        return plain(obj.tolist())
+    if isinstance(obj, np.generic):
+        return plain(obj.item())
+    if isinstance(obj, float):
+        return obj if math.isfinite(obj) else None
+    if isinstance(obj, dict):
+        return {str(k): plain(v) for k, v in obj.items()}
+    if isinstance(obj, list | tuple):
+        return [plain(v) for v in obj]
+    return obj
+
+
+def assert_same(got: Any, want: Any, path: str = "") -> int:
+    """Recursive equality with a float tolerance; returns how many numbers were compared."""
+    want = plain(want)
+    if isinstance(want, dict):
+        assert isinstance(got, dict), f"{path}: expected an object, got {got!r}"
+        assert set(got) == set(want), f"{path}: keys {sorted(got)} != {sorted(want)}"
+        return sum(assert_same(got[k], want[k], f"{path}.{k}") for k in want)
+    if isinstance(want, list):
+        assert isinstance(got, list) and len(got) == len(want), f"{path}: {got!r} != {want!r}"
+        return sum(assert_same(g, w, f"{path}[{i}]") for i, (g, w) in
+                   enumerate(zip(got, want, strict=True)))
+    if isinstance(want, bool) or want is None or isinstance(want, str):
+        assert got == want, f"{path}: {got!r} != {want!r}"
+        return 0
+    assert isinstance(got, int | float) and not isinstance(got, bool), f"{path}: {got!r}"
+    assert math.isclose(got, want, rel_tol=RTOL, abs_tol=ATOL), f"{path}: {got!r} != {want!r}"
+    return 1
+
+
+def count_numbers(obj: Any) -> int:
+    if isinstance(obj, dict):
+        return sum(count_numbers(v) for v in obj.values())
+    if isinstance(obj, list):
+        return sum(count_numbers(v) for v in obj)
+    return int(isinstance(obj, int | float) and not isinstance(obj, bool))
+
+
+@pytest.fixture(scope="module")
+def demo(tmp_path_factory: pytest.TempPathFactory) -> dict[str, Any]:
+    out = tmp_path_factory.mktemp("demo") / "aeroftc-report"
+    res = runner.invoke(app, ["demo", "--out", str(out)])
+    assert res.exit_code == 0, res.output
+    return {"out": out, "output": res.output,
+            "json": json.loads((out / "report.json").read_text(encoding="utf-8"))}
+
+
+# ------------------------------------------------------------------------------------------
+# section checkers: the library recomputed, every number compared
+# ------------------------------------------------------------------------------------------
+
+def check_model(data: dict[str, Any]) -> int:
+    ac = aeroftc.airliner()
+    lo, hi = ac.limits_deg
+    return assert_same(data, {
+        "name": ac.name, "states": list(ac.states), "surfaces": list(ac.surfaces),
+        "A": ac.A, "B": ac.B, "lower_deg": lo, "upper_deg": hi,
+        "B_norm": float(np.linalg.norm(ac.B))})
+
+
+def check_reconfiguration(data: dict[str, Any]) -> int:
+    rec = aeroftc.reconfigure(aeroftc.airliner(), "stabilizer")
+    sel = rec.selected
+    k = rec.surfaces.index("stabilizer")
+    # the paper's H matrices, typed here from paper 1 (stabilizer column; identity elsewhere)
+    H0_paper = np.eye(8)
+    H0_paper[k] = 0
+    H2_paper = H0_paper.copy()
+    H0_paper[:, k] = [0.3751, 0.3751, 0, 0, 10.877, 10.877, 0, 0]
+    H2_paper[:, k] = [1.6988, 1.6988, 0, 0, 0.2501, 0.2501, -0.6395, -0.6395]
+    ail = [rec.surfaces.index("aileron_left"), rec.surfaces.index("aileron_right")]
+    want = {
+        "model": "airliner", "failed": ["stabilizer"], "surfaces": list(rec.surfaces),
+        "rank": rec.rank, "singular_values": rec.singular_values, "mu_max": rec.mu_max,
+        "xi": [s.xi for s in rec.steps], "mu": [s.mu for s in rec.steps],
+        "eps": [s.eps for s in rec.steps], "admissible": [s.admissible for s in rec.steps],
+        "duplicate_of": [s.duplicate_of for s in rec.steps],
+        "within_limits": [s.within_limits for s in rec.steps],
+        "worst_case_ratio": [s.worst_case.worst_ratio for s in rec.steps],
+        "selected_xi": sel.xi, "H": {str(s.xi): s.H for s in rec.steps},
+        "reason": rec.reason,
+        "worst_case": {str(s.xi): {"min_deg": s.worst_case.min_deg,
+                                   "max_deg": s.worst_case.max_deg,
+                                   "ratio": s.worst_case.ratio}
+                       for s in (rec.steps[0], sel)},
+        "H0_max_abs_diff_vs_paper": float(np.max(np.abs(rec.steps[0].H - H0_paper))),
+        "H_selected_max_abs_diff_vs_paper": float(np.max(np.abs(sel.H - H2_paper))),
+        "aileron_reduction": float(np.max(np.abs(rec.steps[0].H[ail, k]))
+                                   / np.max(np.abs(sel.H[ail, k]))),
+    }
+    return assert_same(data, want)
+
+
+CHECKERS: dict[str, Callable[[dict[str, Any]], int]] = {
+    "model": check_model,
+    "reconfiguration": check_reconfiguration,
+}
+
+
+def test_every_section_is_checked(demo: dict[str, Any]) -> None:
+    sections = demo["json"]["sections"]
+    assert [s.id for s in report_mod.SECTIONS] == list(sections)
+    missing = [s for s in sections if s not in CHECKERS and not sections[s]["skipped"]]
+    assert missing == [], f"sections without a library check in this file: {missing}"
+
+
+@pytest.mark.parametrize("section", list(CHECKERS))
+def test_section_numbers_match_library(demo: dict[str, Any], section: str) -> None:
+    sec = demo["json"]["sections"][section]
+    assert sec["skipped"] is None
+    compared = CHECKERS[section](sec["data"])
+    assert compared == count_numbers(sec["data"]) and compared > 0
+
+
+# ------------------------------------------------------------------------------------------
+# the papers' printed values
+# ------------------------------------------------------------------------------------------
+
+def test_paper1_values_as_printed(demo: dict[str, Any]) -> None:
+    """Paper 1, Table 1 and the selected law, typed from the paper (not from our output)."""
+    p = demo["json"]["sections"]["reconfiguration"]["paper"]
+    assert p["mu"] == [15.392, 12.753, 2.5912, 1.93e-16, 5.07e-17]
+    assert p["eps"] == [4.06e-18, 5.66e-4, 1.1e-3, 1.34e-2, 1.34e-2]
+    assert p["selected_xi"] == 2 and p["selected_mu"] == 2.5912 and p["xi_offset"] == 1
+    assert p["H0_stabilizer_column"] == [0.3751, 0.3751, 0, 0, 10.877, 10.877, 0, 0]
+    assert p["H2_stabilizer_column"] == [1.6988, 1.6988, 0, 0, 0.2501, 0.2501, -0.6395, -0.6395]
+
+
+def test_paper1_agreement_stated_in_report(demo: dict[str, Any]) -> None:
+    """What the report says about paper 1 holds: μ to the printed digits, ε 100× smaller."""
+    sec = demo["json"]["sections"]["reconfiguration"]
+    d, p = sec["data"], sec["paper"]
+    for pxi, (pmu, peps) in enumerate(zip(p["mu"], p["eps"], strict=True)):
+        ours = pxi + p["xi_offset"]
+        if pmu > 1e-3:   # printed to 5 significant digits
+            assert abs(d["mu"][ours] - pmu) <= 5e-4 * pmu
+        else:            # the paper's 1e-16 values are rounding noise, like ours
+            assert d["mu"][ours] < 1e-14
+        if peps > 1e-10:  # printed ε is 100× smaller than the true residual (to 2-3 digits)
+            assert d["eps"][ours] / peps == pytest.approx(100, rel=0.03)
+    assert d["selected_xi"] == p["selected_xi"] + p["xi_offset"]
+    assert d["H0_max_abs_diff_vs_paper"] <= 5e-4       # 10.877: half a unit of the 3rd decimal
+    assert d["H_selected_max_abs_diff_vs_paper"] <= 5e-5  # 4 decimals printed
+    assert d["aileron_reduction"] > 40                    # "more than 40 times"
+    rows = {r[0]: r for r in sec["tables"]["paper_vs_ours"]["rows"]}
+    assert rows["largest |H(0) − paper H(0)|"][3] == "agrees to the printed digits"
+    assert rows["largest |H(2) − paper H(2)|"][3] == "agrees to the printed digits"
+
+
+# ------------------------------------------------------------------------------------------
+# files: HTML, CSV, figures
+# ------------------------------------------------------------------------------------------
+
+def test_csv_files_hold_the_tables(demo: dict[str, Any]) -> None:
+    out = demo["out"]
+    n = 0
+    for sid, sec in demo["json"]["sections"].items():
+        for name, t in sec["tables"].items():
+            with (out / "data" / f"{sid}_{name}.csv").open(encoding="utf-8") as fh:
+                rows = list(csv.reader(fh))
+            assert rows[0] == t["columns"]
+            assert len(rows) == len(t["rows"]) + 1
+            for got, want in zip(rows[1:], t["rows"], strict=True):
+                for g, w in zip(got, want, strict=True):
+                    if w is None:
+                        assert g == ""
+                    elif isinstance(w, bool):
+                        assert g == str(w)
+                    elif isinstance(w, int | float):
+                        assert float(g) == pytest.approx(w, rel=1e-15, abs=0)
+                    else:
+                        assert g == w
+            n += 1
+    assert n >= 4
+
+
+def test_html_is_self_contained(demo: dict[str, Any]) -> None:
+    out = demo["out"]
+    text = (out / "index.html").read_text(encoding="utf-8")
+    figures = [f for s in demo["json"]["sections"].values() for f in s["figures"]]
+    assert text.count('src="data:image/png;base64,') == len(figures) > 0
+    assert "http://" not in text and "https://" not in text and "<script" not in text
+    for f in figures:
+        png = out / f
+        assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+        assert png.with_suffix(".svg").read_text(encoding="utf-8").lstrip().startswith("<?xml")
+    for sid, sec in demo["json"]["sections"].items():
+        assert f'<section id="{sid}">' in text
+        if sec["skipped"] is None:
+            assert sec["title"] in text
+
+
+def test_terminal_summary(demo: dict[str, Any]) -> None:
+    text = demo["output"]
+    assert "Report:" in text and "index.html" in text
+    for sec in demo["json"]["sections"].values():
+        assert sec["title"].split()[0] in text
+
+
+# ------------------------------------------------------------------------------------------
+# never overwrite, atomic writes
+# ------------------------------------------------------------------------------------------
+
+@pytest.fixture
+def small_report(monkeypatch: pytest.MonkeyPatch) -> report_mod.Report:
+    monkeypatch.setattr(report_mod, "SECTIONS", tuple(s for s in report_mod.SECTIONS
+                                                      if s.id in ("model", "reconfiguration")))
+    return report_mod.build_report()
+
+
+def test_existing_report_is_kept_without_force(tmp_path: Path,
+                                               small_report: report_mod.Report) -> None:
+    out = tmp_path / "r"
+    report_mod.write_report(small_report, out)
+    before = (out / "index.html").read_bytes()
+    with pytest.raises(FileExistsError, match="--force"):
+        report_mod.write_report(small_report, out)
+    assert (out / "index.html").read_bytes() == before
+    res = runner.invoke(app, ["demo", "--out", str(out)])
+    assert res.exit_code == 2
+    assert "already exists" in res.output and "Traceback" not in res.output
+    files = report_mod.write_report(small_report, out, force=True)
+    assert files.html.exists() and sorted(p.name for p in tmp_path.iterdir()) == ["r"]
+
+
+def test_force_never_replaces_a_foreign_directory(tmp_path: Path,
+                                                  small_report: report_mod.Report) -> None:
+    (tmp_path / "notes.txt").write_text("mine")
+    with pytest.raises(FileExistsError, match="did not write"):
+        report_mod.write_report(small_report, tmp_path, force=True)
+    assert (tmp_path / "notes.txt").read_text() == "mine"
+    (tmp_path / "file").write_text("x")
+    with pytest.raises(FileExistsError, match="not a report directory"):
+        report_mod.write_report(small_report, tmp_path / "file", force=True)
+    empty = tmp_path / "empty"
+    empty.mkdir()
+    report_mod.write_report(small_report, empty, force=True)
+    assert (empty / "index.html").exists()
+
+
+@pytest.mark.parametrize("existing", [False, True])
+def test_interrupted_write_leaves_no_half_report(tmp_path: Path, monkeypatch: pytest.MonkeyPatch,
+                                                 small_report: report_mod.Report,
+                                                 existing: bool) -> None:
+    out = tmp_path / "r"
+    if existing:
+        report_mod.write_report(small_report, out)
+        old = {p.relative_to(out): p.read_bytes() for p in out.rglob("*") if p.is_file()}
+    calls = []
+
+    def interrupted(fig: object, fmt: str) -> bytes:
+        calls.append(fmt)
+        if len(calls) == 2:           # after the first figure file is on disk
+            raise KeyboardInterrupt
+        return b"\x89PNG\r\n\x1a\n"
+
+    monkeypatch.setattr(report_mod, "_figure_bytes", interrupted)
+    with pytest.raises(KeyboardInterrupt):
+        report_mod.write_report(small_report, out, force=True)
+    assert len(calls) == 2
+    # nothing but the (old) report is left: no temporary directory, no partial files
+    assert sorted(p.name for p in tmp_path.iterdir()) == (["r"] if existing else [])
+    if existing:
+        now = {p.relative_to(out): p.read_bytes() for p in out.rglob("*") if p.is_file()}
+        assert now == old
+
+
+# ------------------------------------------------------------------------------------------
+# a user's own model
+# ------------------------------------------------------------------------------------------
+
+def test_user_model_report(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    """--model/--fail: the same report on the user's model, no paper values, loop sections
+    skipped with a note when no --loop is given."""
+    keep = {"model", "reconfiguration"} | {s.id for s in report_mod.SECTIONS if s.needs_loop}
+    monkeypatch.setattr(report_mod, "SECTIONS",
+                        tuple(s for s in report_mod.SECTIONS if s.id in keep))
+    ac = aeroftc.airliner()
+    path = tmp_path / "mine.toml"
+    d = ac.to_dict()
+    d["name"] = "my jet"
+    d["B"] = (ac.B * 1.5).tolist()
+    import tomli_w
+
+    path.write_text(tomli_w.dumps(d), encoding="utf-8")
+    out = tmp_path / "rep"
+    res = runner.invoke(app, ["demo", "--model", str(path), "--fail", "rudder", "--out",
+                              str(out)])
+    assert res.exit_code == 0, res.output
+    data = json.loads((out / "report.json").read_text())
+    assert data["builtin"] is False and data["model"] == "my jet" and data["failed"] == "rudder"
+    rec = aeroftc.reconfigure(aeroftc.load_model(path), "rudder")
+    sec = data["sections"]["reconfiguration"]
+    assert sec["paper"] == {}
+    assert_same(sec["data"]["mu"], [s.mu for s in rec.steps])
+    assert_same(sec["data"]["eps"], [s.eps for s in rec.steps])
+    for spec in report_mod.SECTIONS:
+        if spec.needs_loop:
+            assert "--loop" in data["sections"][spec.id]["skipped"]
+    res = runner.invoke(app, ["demo", "--model", str(path), "--out", str(tmp_path / "x")])
+    assert res.exit_code == 2 and "--fail" in res.output
+    res = runner.invoke(app, ["demo", "--fail", "wing", "--out", str(tmp_path / "y")])
+    assert res.exit_code == 2 and "wing" in res.output and not (tmp_path / "y").exists()
