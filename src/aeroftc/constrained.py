@@ -29,6 +29,7 @@ unique (the least-norm optimum when ``B_f`` has a null space) and ``P ∘ N = 0`
 
 from __future__ import annotations
 
+import warnings
 from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Any
@@ -235,7 +236,12 @@ def _solve_qp(P: np.ndarray, q: np.ndarray, G: np.ndarray, h: np.ndarray, lb: np
                                         h if h.size else None, lb=lb)
         else:
             problem = qpsolvers.Problem(P, q, G if G.size else None, h if h.size else None, lb=lb)
-        sol = qpsolvers.solve_problem(problem, solver=chosen, **kw)
+        with warnings.catch_warnings(record=True) as caught:
+            # back-ends report "infeasible"/"almost solved" as warnings; we report them in the
+            # status or the error message instead
+            warnings.simplefilter("always")
+            sol = qpsolvers.solve_problem(problem, solver=chosen, **kw)
+        notes = "; ".join(str(w.message) for w in caught)
         extras = getattr(sol, "extras", {}) or {}
         iters = None
         info = extras.get("info")
@@ -246,7 +252,7 @@ def _solve_qp(P: np.ndarray, q: np.ndarray, G: np.ndarray, h: np.ndarray, lb: np
                 return sol.x, chosen, iters, "optimal"
             tried.append(f"{chosen}: outside the limits by more than its tolerance")
         else:
-            tried.append(f"{chosen}: no solution")
+            tried.append(f"{chosen}: no solution" + (f" ({notes})" if notes else ""))
     return None, order[-1], None, "; ".join(tried)
 
 

@@ -144,8 +144,8 @@ class ParetoFront:
         mu = _check_power(mu)
         if mu >= self.mu_pinv:
             return 0.0
-        if mu == 0.0:
-            return float("inf")
+        if mu <= 1e-300 * max(self.mu_pinv, 1.0):
+            return float("inf")   # below any representable λ: K = 0 (power off by ≤ 1e-300)
         s, c = self.singular_values, self.coefficients
         excited = c > 0
         lam_hi = float(np.sqrt(np.sum((s * c) ** 2))) / mu
@@ -154,8 +154,17 @@ class ParetoFront:
         target = np.log(mu)
 
         def g(t: float) -> float:
-            return float(np.log(self.mu_of_lambda(np.exp(t)))) - target
+            # log μ(e^t), scaled so that no term under- or overflows
+            x = s * c / (s**2 + np.exp(t))
+            big = float(np.max(x))
+            return float(np.log(big) + 0.5 * np.log(np.sum((x / big) ** 2))) - target
 
+        # Rounding can leave an end of the bracket on the wrong side when mu is within
+        # ~1e-15 of mu_pinv (or of 0); that end is then the answer to that precision.
+        if g(lo) <= 0:
+            return float(np.exp(lo))
+        if g(hi) >= 0:
+            return float(np.exp(hi))
         t = brentq(g, lo, hi, xtol=1e-15, rtol=4 * np.finfo(float).eps, maxiter=200)
         return float(np.exp(t))
 
