@@ -130,13 +130,26 @@ def reconfigure_cmd(
                                                  "(default ‖B‖_F).")] = None,
     eps_max: Annotated[float | None, typer.Option("--eps-max", help="Admissible error.")] = None,
     json_out: JsonOpt = False,
+    method: Annotated[str, typer.Option("--method", help="tsvd: paper 1's family and selected "
+                                        "law (default); front: the least-error law of power "
+                                        "mu_max; within-limits: the least-error law that keeps "
+                                        "every surface inside its limits over the envelope.")
+                      ] = "tsvd",
+    envelope: Annotated[float | None, typer.Option("--envelope", help="Command envelope: every "
+                                                   "channel anywhere in X times its own limits "
+                                                   "(default 1).")] = None,
+    failed_envelope: Annotated[float | None, typer.Option(
+        "--failed-envelope", help="Fraction of their own limits for the failed channels' "
+                                  "commands (default: --envelope).")] = None,
 ) -> None:
     """Paper 1's family of reconfiguration laws for a failure set, and the selected law."""
     ac = load_aircraft(model)
     failed = parse_fail_option(fail_)
-    rec = _reconfigure(ac, failed, mu_max=mu_max, eps_max=eps_max)
+    env = _method_envelope(ac, failed, method, envelope, failed_envelope)
+    rec = _reconfigure(ac, failed, mu_max=mu_max, eps_max=eps_max, envelope=env)
+    law = _method_law(ac, failed, rec, method, env)
     if json_out:
-        print_json(rec.to_dict())
+        print_json({**rec.to_dict(), **_method_json(method, env, law)})
         return
     table = Table(box=box.SIMPLE_HEAD, title=f"{ac.name}: failed {rec.failure.label()} — rank(B_f) = {rec.rank}, "
                         f"μ_max = {rec.mu_max:.5g}")
@@ -168,6 +181,8 @@ def reconfigure_cmd(
         for k, (name, row) in enumerate(zip(rec.surfaces, sel.H, strict=True)):
             hf.add_row(f"{k} {name}", *[f"{v:.4g}" if abs(v) > 1e-12 else "0" for v in row])
         stdout.print(hf)
+    if law is not None:
+        _print_method_law(method, rec, law)
 
 
 def parse_fail_option(text: str) -> object:
@@ -377,6 +392,71 @@ def simulate_cmd(
                  "some surface was asked past a limit", highlight=False)
     for key, path in written.items():
         stdout.print(f"{key}: {path}", highlight=False, soft_wrap=True)
+
+
+RECONFIGURE_METHODS = ("tsvd", "front", "within-limits")
+
+
+def _method_envelope(ac: Aircraft, failed: object, method: str, envelope: float | None,
+                     failed_envelope: float | None) -> object:
+    """The command box of ``reconfigure --envelope/--failed-envelope`` (None: the default)."""
+    if method not in RECONFIGURE_METHODS:
+        raise AeroftcError(f"--method {method!r} is unknown; expected one of "
+                           f"{', '.join(RECONFIGURE_METHODS)}")
+    if envelope is None and failed_envelope is None:
+        return None
+    from .constrained import failure_envelope
+
+    healthy = 1.0 if envelope is None else envelope
+    return failure_envelope(ac, failed, healthy,
+                            failed_fraction=healthy if failed_envelope is None else failed_envelope)
+
+
+def _method_law(ac: Aircraft, failed: object, rec: Any, method: str, env: object) -> Any:
+    """The law of ``--method front`` (power mu_max) or ``within-limits``; None for tsvd."""
+    if method == "front":
+        from .front import pareto_front
+
+        return pareto_front(ac, failed, envelope=env).at_power(rec.mu_max)
+    if method == "within-limits":
+        from .constrained import reconfigure_within_limits
+
+        return reconfigure_within_limits(ac, failed, envelope=1.0 if env is None else env)
+    return None
+
+
+def _method_json(method: str, env: object, law: Any) -> dict[str, Any]:
+    """Keys added to ``reconfigure --json`` (the paper-1 keys are kept unchanged)."""
+    out: dict[str, Any] = {"method": method}
+    if law is None:
+        return out
+    wc = law.worst_case
+    d: dict[str, Any] = {"mu": law.mu, "eps": law.eps, "H": law.H.tolist()}
+    if wc is not None:
+        d.update(within_limits=wc.within_limits, worst_case_ratio=wc.worst_ratio,
+                 worst_case_max_deg=wc.max_deg.tolist(), worst_case_min_deg=wc.min_deg.tolist())
+    if method == "front":
+        d.update(lam=law.lam, active=law.active)
+    else:
+        d.update(law.to_dict())
+    out["law"] = d
+    return out
+
+
+def _print_method_law(method: str, rec: Any, law: Any) -> None:
+    wc = law.worst_case
+    what = (f"front law at power μ_max = {rec.mu_max:.5g} (λ = {law.lam:.4g})" if method == "front"
+            else f"least-error law inside the limits ({law.solver}, {law.status})")
+    stdout.print(f"{what}: μ = {law.mu:.5g}, ε = {law.eps:.4g}"
+                 + ("" if wc is None else f", need/limit = {fmt(wc.worst_ratio, 4)}, "
+                    f"in limits: {'yes' if wc.within_limits else 'no'}"), highlight=False)
+    hf = Table(box=box.SIMPLE_HEAD, title=f"H ({method}): row = surface, column k = channel k")
+    hf.add_column("surface")
+    for k in range(len(rec.surfaces)):
+        hf.add_column(str(k), justify="right")
+    for k, (name, row) in enumerate(zip(rec.surfaces, law.H, strict=True)):
+        hf.add_row(f"{k} {name}", *[f"{v:.4g}" if abs(v) > 1e-12 else "0" for v in row])
+    stdout.print(hf)
 
 
 def main() -> None:  # pragma: no cover - console entry point convenience
