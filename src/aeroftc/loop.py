@@ -58,6 +58,7 @@ from .lti import (
     StateSpaceData,
     as_state_space,
     block_diagonal,
+    evaluate,
     frequency_response,
     pade_delay,
     sample_delay,
@@ -124,7 +125,7 @@ class Loop:
     """
 
     __slots__ = ("_plant", "_controller", "_delay", "_dt", "_names", "_outputs", "_gains",
-                 "_plant_eff", "name")
+                 "_plant_eff", "name", "_cache")
 
     def __init__(self, plant: object, controller: object, *, delay: object = None,
                  dt: float | None = None, names: Sequence[str] | None = None,
@@ -180,6 +181,7 @@ class Loop:
         self._outputs = unique_names(output_names, p, "output names", "y", error=LoopError,
                                      where="loop")
         self.name = str(name)
+        self._cache: dict[str, Any] = {}  # analyses of this (immutable) loop, see methods.py
         # the plant actually seen by a discrete controller: sampled, delays inside, exactly
         if dt is None:
             self._plant_eff = P
@@ -333,6 +335,27 @@ class Loop:
         Pw = frequency_response(self._plant_eff, w)
         Kw = frequency_response(self._controller, w) * self._channel_factor(w)[:, None, :]
         return np.einsum("imN,mjN->ijN", Pw, Kw)
+
+    def transfer_at(self, s: object, *, cut: str = "input") -> np.ndarray:
+        """The loop transfer matrix at complex s-plane points (Nyquist contours).
+
+        ``cut="input"``: ``L(s)`` (m, m, N); ``cut="output"``: ``P(s) diag(k e^{−sτ}) K(s)``
+        (p, p, N).  A discrete loop is evaluated at ``z = e^{s T₀}``.
+        """
+        x = np.asarray(s, dtype=complex).reshape(-1)
+        if self._dt is None:
+            pts = x
+            fac = self._gains[:, None] * np.exp(-np.outer(self._delay, x))
+        else:
+            pts = np.exp(x * self._dt)
+            fac = np.broadcast_to(self._gains[:, None], (self.n_channels, x.size)).astype(complex)
+        Pw = evaluate(self._plant_eff, pts)
+        Kw = evaluate(self._controller, pts)
+        if cut == "input":
+            return np.einsum("ipN,pjN->ijN", Kw, Pw) * fac[:, None, :]
+        if cut == "output":
+            return np.einsum("imN,mjN->ijN", Pw, Kw * fac[:, None, :])
+        raise LoopError(f"cut {cut!r}: expected 'input' or 'output'")
 
     def _channel_factor(self, w: np.ndarray) -> np.ndarray:
         """(m, N) factors k_i e^{−jωτ_i} (discrete: delays are inside the sampled plant)."""

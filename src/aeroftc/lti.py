@@ -38,6 +38,7 @@ __all__ = [
     "StateSpaceData",
     "as_state_space",
     "frequency_response",
+    "evaluate",
     "pade_delay",
     "sample_delay",
     "zoh_discretize",
@@ -394,33 +395,56 @@ def frequency_response(sys: object, omega: object) -> np.ndarray:
     """
     ss = as_state_space(sys)
     w = _omega(omega)
-    if ss.dt is None:
-        s = 1j * w
-    else:
-        s = np.exp(1j * w * ss.dt)
+    x = 1j * w if ss.dt is None else np.exp(1j * w * ss.dt)
+    return evaluate(ss, x)
+
+
+def evaluate(sys: object, x: object) -> np.ndarray:
+    """Transfer matrix ``C (xI − A)⁻¹ B + D`` at complex points ``x`` (s, or z if discrete).
+
+    The engine of :func:`frequency_response`, for points off the imaginary axis
+    or unit circle (Nyquist contours with indentations).
+
+    Parameters
+    ----------
+    sys : StateSpaceData or anything :func:`as_state_space` accepts
+    x : array_like of complex, shape (N,)
+
+    Returns
+    -------
+    ndarray, complex, shape (outputs, inputs, N)
+
+    Examples
+    --------
+    >>> g = StateSpaceData([[-1.0]], [[1.0]], [[1.0]], [[0.0]])
+    >>> complex(evaluate(g, [1.0 + 0.0j])[0, 0, 0])
+    (0.5+0j)
+    """
+    ss = as_state_space(sys)
+    s = np.asarray(x, dtype=complex).reshape(-1)
     p, m, n = ss.n_outputs, ss.n_inputs, ss.n_states
-    out = np.empty((p, m, w.size), dtype=complex)
+    out = np.empty((p, m, s.size), dtype=complex)
     out[:] = ss.D[:, :, None]
-    if n == 0 or w.size == 0 or p == 0 or m == 0:
+    if n == 0 or s.size == 0 or p == 0 or m == 0:
         return out
     with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
         if n == 1:
             out += (ss.C[:, 0][:, None, None] * ss.B[0, :][None, :, None]) / (s - ss.A[0, 0])
             return out
-        H, Q = scipy.linalg.hessenberg(ss.A, calc_q=True)
+        H, Q = _hessenberg_cached(ss)
         Bt = Q.T @ ss.B
         Ct = ss.C @ Q
         dual = p < m
         if dual:
-            # G(s)^T = (J Ct^T)^T ... : with J the flip, J H^T J is upper Hessenberg
+            # G(s)^T = Bt^T (sI - H^T)^-1 Ct^T, and J H^T J (J: the flip) is upper Hessenberg
             Hd = H.T[::-1, ::-1]
             R = Ct.T[::-1, :]  # (n, p)
             L = Bt.T[:, ::-1]  # (m, n)
         else:
             Hd, R, L = H, Bt, Ct
         chunk = _chunk_size(n, R.shape[1])
-        for lo in range(0, w.size, chunk):
-            hi = min(w.size, lo + chunk)
+        for lo in range(0, s.size, chunk):
+            hi = min(s.size, lo + chunk)
             X = _hessenberg_solve(Hd, s[lo:hi], R)  # (N, n, r)
             G = np.einsum("qn,Nnr->qrN", L, X)  # (rows of L, r, N)
             if dual:
@@ -428,6 +452,22 @@ def frequency_response(sys: object, omega: object) -> np.ndarray:
             else:
                 out[:, :, lo:hi] += G
     return out
+
+
+_HESS_CACHE: dict[int, tuple[object, tuple[np.ndarray, np.ndarray]]] = {}
+
+
+def _hessenberg_cached(ss: StateSpaceData) -> tuple[np.ndarray, np.ndarray]:
+    """``scipy.linalg.hessenberg(A)`` once per (immutable) system object."""
+    key = id(ss)
+    hit = _HESS_CACHE.get(key)
+    if hit is not None and hit[0] is ss.A:
+        return hit[1]
+    res = scipy.linalg.hessenberg(ss.A, calc_q=True)
+    if len(_HESS_CACHE) > 64:
+        _HESS_CACHE.clear()
+    _HESS_CACHE[key] = (ss.A, res)
+    return res
 
 
 # ---------------------------------------------------------------------------

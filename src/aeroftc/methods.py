@@ -1,17 +1,78 @@
 """Stability of a multi-loop system by frequency methods (paper 2) — and the ground truth.
 
 Every function takes a :class:`aeroftc.loop.Loop` (negative feedback
-``u = −K y``, broken at the plant inputs: ``L = diag(k e^{−sτ}) K P``).
+``u = −K y``, broken at the plant inputs: ``L = diag(k e^{−sτ}) K P``; paper 2's
+``W^u = −L``).  The methods of paper 2, section 1:
+
+1. :func:`return_difference` — all control signals opened: ``det(I + L(jω))``
+   (paper 2's ``det(E − W^u)``, eqs. 3–4) and ``W_pc = 1 − det(I + L)`` (eq. 6),
+   with the generalised Nyquist verdict ``Z = P − N`` (``P`` open-loop poles in
+   the right half plane / outside the unit circle, ``N`` counter-clockwise
+   encirclements of the origin by ``det(I + L)`` along the Nyquist contour,
+   indented to the right of open-loop poles on the imaginary axis).
+2. :func:`loop_margins` — one loop opened, the others closed (eqs. 7, 9–12):
+   ``l_i = L_ii − L_io (I + L_oo)⁻¹ L_oi`` (paper 2's ``W_pc = −l_i``) with its
+   classical gain, phase and delay margins, every crossing (like MATLAB
+   ``allmargin``) and its own Nyquist count.
+3. :func:`characteristic_loci` — eigenvalues ``λ_i(L(jω))`` (eq. 13; paper 2
+   plots ``λ_i(W^u) = −λ_i(L)`` against +1), tracked continuously.
+4. :func:`output_cut` — the loop cut at the plant outputs, ``P K`` (paper 2's
+   ``W^y = W D``): the same non-zero eigenvalues plus ``p − m`` zeros.
+5. :func:`closed_loop_poles` — the ground truth, exactly in state space.
+
+Frequency grids are chosen automatically from the magnitudes of the open- and
+closed-loop poles and refined adaptively until ``det(I + L)``, every
+``det(I + L_oo)`` and every ``l_i`` change by less than 0.2 rad in phase and
+0.35 in log-magnitude between neighbouring points, so no crossing or
+encirclement is missed; crossings are then located by bisection to machine
+precision.  A user grid is accepted: results are evaluated on it too and a
+warning is added when it is too coarse to show what the refined grid shows.
 """
 
 from __future__ import annotations
 
+import math
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from typing import Any
+
 import numpy as np
+from scipy.optimize import linear_sum_assignment
 
 from .errors import LoopError
 from .loop import DEFAULT_PADE_ORDER, Loop
 
-__all__ = ["closed_loop_poles"]
+__all__ = [
+    "closed_loop_poles",
+    "is_stable",
+    "loop_margins",
+    "return_difference",
+    "characteristic_loci",
+    "output_cut",
+    "ChannelMargins",
+    "LoopMargins",
+    "ReturnDifference",
+    "CharacteristicLoci",
+    "OutputCut",
+    "METHODS",
+]
+
+#: Names accepted by :func:`is_stable`.
+METHODS = ("poles", "return_difference", "loop_at_a_time", "characteristic_loci",
+           "output_cut")
+
+_PHASE_STEP = 0.2  # rad: largest phase change of a monitored function between grid points
+_LOGMAG_STEP = 0.35  # largest change of ln|f| between grid points
+_L_FLOOR = 1e-4  # l_i is monitored (and its crossings searched) only where |l_i| >= this
+_MAX_ROUNDS = 22  # refinement rounds (each halves the offending intervals)
+_MAX_POINTS = 400_000
+
+
+def _check_loop(loop: object) -> Loop:
+    if not isinstance(loop, Loop):
+        raise LoopError(f"expected an aeroftc Loop; got {type(loop).__name__} — build one with "
+                        "aeroftc.Loop(plant, controller)")
+    return loop
 
 
 def closed_loop_poles(loop: Loop, *, pade_order: int | None = None) -> np.ndarray:
@@ -31,12 +92,1174 @@ def closed_loop_poles(loop: Loop, *, pade_order: int | None = None) -> np.ndarra
     >>> closed_loop_poles(loop).real.round(12)
     array([-2.])
     """
-    if not isinstance(loop, Loop):
-        raise LoopError(f"expected an aeroftc Loop; got {type(loop).__name__}")
+    _check_loop(loop)
     order = DEFAULT_PADE_ORDER if pade_order is None else pade_order
+    key = f"clp{order}"
+    if key in loop._cache:
+        return loop._cache[key].copy()
     L = loop.state_space(pade_order=order)
     if L.n_states == 0:
-        return np.zeros(0, dtype=complex)
-    M = np.eye(L.n_inputs) + L.D
-    Acl = L.A - L.B @ np.linalg.solve(M, L.C)
-    return np.linalg.eigvals(Acl).astype(complex)
+        out = np.zeros(0, dtype=complex)
+    else:
+        M = np.eye(L.n_inputs) + L.D
+        Acl = L.A - L.B @ np.linalg.solve(M, L.C)
+        out = np.linalg.eigvals(Acl).astype(complex)
+    loop._cache[key] = out
+    return out.copy()
+
+
+def _pole_tol(p: np.ndarray) -> np.ndarray:
+    return 1e-6 * np.maximum(1.0, np.abs(p))
+
+
+def _count_unstable(p: np.ndarray, discrete: bool) -> int:
+    if discrete:
+        return int(np.sum(np.abs(p) > 1.0 + _pole_tol(p)))
+    return int(np.sum(p.real > _pole_tol(p)))
+
+
+def _stability_distance(p: np.ndarray, discrete: bool) -> float:
+    """Signed distance of the least stable pole from the boundary (negative = stable)."""
+    if p.size == 0:
+        return -math.inf
+    if discrete:
+        return float(np.max(np.abs(p)) - 1.0)
+    return float(np.max(p.real))
+
+
+# ---------------------------------------------------------------------------
+# the Nyquist contour (upper half, s-plane; discrete loops map z = e^{s T0})
+
+
+@dataclass
+class _Piece:
+    kind: str  # "axis", "indent", "arc"
+    fn: Callable[[np.ndarray], np.ndarray]
+    t: np.ndarray
+    vals: np.ndarray | None = None  # monitored values (K, N)
+    L: np.ndarray | None = None  # (m, m, N)
+
+
+@dataclass
+class _Analysis:
+    loop: Loop
+    pieces: list[_Piece]
+    s: np.ndarray  # all contour points in order
+    kind: np.ndarray  # piece kind per point
+    L: np.ndarray  # (m, m, N)
+    det: np.ndarray  # det(I + L)
+    sub_det: np.ndarray  # (m, N) det(I + L_oo) with channel i open
+    l: np.ndarray  # (m, N) the loop-at-a-time transfer functions
+    open_unstable: int
+    indented: tuple[complex, ...]  # indented open-loop poles (s-plane, upper half)
+    warnings: list[str] = field(default_factory=list)
+    w_max: float = math.inf
+
+
+def _characteristic_frequencies(loop: Loop) -> np.ndarray:
+    mags: list[float] = []
+    pol = loop.open_loop_poles()
+    if loop.is_discrete:
+        nz = pol[np.abs(pol) > 1e-12]
+        mags += list(np.abs(np.log(nz.astype(complex))) / loop.dt)
+        cl = closed_loop_poles(loop)
+        cl = cl[np.abs(cl) > 1e-12]
+        mags += list(np.abs(np.log(cl.astype(complex))) / loop.dt)
+    else:
+        mags += list(np.abs(pol))
+        mags += list(np.abs(closed_loop_poles(loop)))
+        mags += [1.0 / t for t in loop.delay if t > 0]
+    arr = np.array([x for x in mags if np.isfinite(x) and x > 1e-9])
+    return arr if arr.size else np.array([1.0])
+
+
+def _axis_poles(loop: Loop) -> list[tuple[float, float]]:
+    """Open-loop poles on the stability boundary: (ω0 >= 0, spread) clusters."""
+    pol = loop.open_loop_poles()
+    tol = _pole_tol(pol)
+    if loop.is_discrete:
+        on = np.abs(np.abs(pol) - 1.0) <= tol
+        w = np.abs(np.angle(pol[on])) / loop.dt
+        spread = np.abs(np.log(np.abs(pol[on]).astype(float) + 0j)) / loop.dt + 0.0
+    else:
+        on = np.abs(pol.real) <= tol
+        w = np.abs(pol[on].imag)
+        spread = np.abs(pol[on].real)
+    out: list[tuple[float, float]] = []
+    for wk, sk in sorted(zip(w.tolist(), np.real(spread).tolist(), strict=True)):
+        if out and abs(wk - out[-1][0]) <= 1e-6 * max(1.0, wk) + 2 * max(sk, out[-1][1]):
+            out[-1] = (out[-1][0], max(out[-1][1], sk, abs(wk - out[-1][0])))
+        else:
+            out.append((wk, sk))
+    return out
+
+
+def _monitor(loop: Loop, s: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray,
+                                                  np.ndarray]:
+    """L, det(I+L), det(I+L_oo) per open channel, l_i per channel at points s."""
+    L = loop.transfer_at(s)
+    m = L.shape[0]
+    Lt = np.moveaxis(L, 2, 0)  # (N, m, m)
+    eye = np.eye(m)
+    with np.errstate(all="ignore"):
+        det = np.linalg.det(eye + Lt) if np.isfinite(Lt).all() else _safe_det(eye + Lt)
+        sub = np.ones((m, s.size), dtype=complex)
+        lval = np.empty((m, s.size), dtype=complex)
+        if m == 1:
+            lval[0] = Lt[:, 0, 0]
+        else:
+            for i in range(m):
+                o = [k for k in range(m) if k != i]
+                Loo = Lt[:, o][:, :, o]
+                Mo = np.eye(m - 1) + Loo
+                sub[i] = _safe_det(Mo)
+                rhs = Lt[:, o, i][:, :, None]  # (N, m-1, 1)
+                x = _safe_solve(Mo, rhs)
+                lval[i] = Lt[:, i, i] - np.einsum("Nj,Nj->N", Lt[:, i, o], x[:, :, 0])
+    return L, det, sub, lval
+
+
+def _safe_det(M: np.ndarray) -> np.ndarray:
+    ok = np.isfinite(M).all(axis=(1, 2))
+    out = np.full(M.shape[0], complex(np.inf, np.nan))
+    if ok.any():
+        out[ok] = np.linalg.det(M[ok])
+    return out
+
+
+def _safe_solve(M: np.ndarray, r: np.ndarray) -> np.ndarray:
+    out = np.full(r.shape, complex(np.inf, np.nan))
+    ok = np.isfinite(M).all(axis=(1, 2)) & np.isfinite(r).all(axis=(1, 2))
+    if ok.any():
+        Mk, rk = M[ok], r[ok]
+        det = np.abs(np.linalg.det(Mk))
+        good = det > 0
+        res = np.full(rk.shape, complex(np.inf, np.nan))
+        if good.any():
+            res[good] = np.linalg.solve(Mk[good], rk[good])
+        out[ok] = res
+    return out
+
+
+def _bad_intervals(vals: np.ndarray, lmask_rows: int) -> np.ndarray:
+    """Intervals (between points k, k+1) where a monitored function changes too much."""
+    a, b = vals[:, :-1], vals[:, 1:]
+    with np.errstate(all="ignore"):
+        fin = np.isfinite(a) & np.isfinite(b) & (a != 0) & (b != 0)
+        ratio = np.where(fin, b / np.where(fin, a, 1.0), 1.0)
+        dphi = np.abs(np.angle(ratio))
+        dmag = np.abs(np.log(np.abs(ratio)))
+        bad = (dphi > _PHASE_STEP) | (dmag > _LOGMAG_STEP) | ~fin
+        # the loop-at-a-time functions l_i only matter where they are not negligible
+        if lmask_rows:
+            li_a, li_b = a[-lmask_rows:], b[-lmask_rows:]
+            small = (np.abs(li_a) < _L_FLOOR) & (np.abs(li_b) < _L_FLOOR)
+            bad[-lmask_rows:] &= ~small
+        # an exact zero of a det (closed-loop pole on the contour) cannot be refined away
+        zero = ~fin & ((a == 0) | (b == 0))
+        bad &= ~zero
+    return bad.any(axis=0)
+
+
+def _evaluate_piece(loop: Loop, pc: _Piece) -> None:
+    s = pc.fn(pc.t)
+    L, det, sub, lval = _monitor(loop, s)
+    pc.L = L
+    pc.vals = np.vstack([det[None], sub, 1.0 + lval, lval])
+
+
+def _refine(loop: Loop, pieces: list[_Piece], warnings: list[str]) -> None:
+    m = loop.n_channels
+    for pc in pieces:
+        _evaluate_piece(loop, pc)
+    for _ in range(_MAX_ROUNDS):
+        any_bad = False
+        for pc in pieces:
+            bad = _bad_intervals(pc.vals, m)
+            if not bad.any():
+                continue
+            if pc.t.size > _MAX_POINTS:
+                continue
+            any_bad = True
+            idx = np.nonzero(bad)[0]
+            tm = 0.5 * (pc.t[idx] + pc.t[idx + 1])
+            sm = pc.fn(tm)
+            L, det, sub, lval = _monitor(loop, sm)
+            vm = np.vstack([det[None], sub, 1.0 + lval, lval])
+            order = np.argsort(np.concatenate([pc.t, tm]), kind="stable")
+            pc.t = np.concatenate([pc.t, tm])[order]
+            pc.vals = np.concatenate([pc.vals, vm], axis=1)[:, order]
+            pc.L = np.concatenate([pc.L, L], axis=2)[:, :, order]
+        if not any_bad:
+            return
+    left = sum(int(_bad_intervals(pc.vals, m).sum()) for pc in pieces)
+    if left:
+        warnings.append(
+            f"the frequency grid could not be refined everywhere ({left} intervals still change "
+            "by more than 0.2 rad): a closed-loop or sub-loop pole lies on or very near the "
+            "stability boundary; the verdicts there are unreliable")
+
+
+def _build_analysis(loop: Loop) -> _Analysis:
+    if "analysis" in loop._cache:
+        return loop._cache["analysis"]
+    warnings: list[str] = []
+    mags = _characteristic_frequencies(loop)
+    w_lo = float(mags.min()) * 1e-3
+    discrete = loop.is_discrete
+    w_nyq = math.pi / loop.dt if discrete else math.inf
+    W = math.inf if discrete else float(mags.max()) * 1e3
+    axis = _axis_poles(loop)
+    # indentation radii: well inside the distance to anything else, above the cluster spread
+    cl = closed_loop_poles(loop)
+    cl_s = np.log(cl[np.abs(cl) > 0].astype(complex)) / loop.dt if discrete else cl
+    ol = loop.open_loop_poles()
+    ol_s = np.log(ol[np.abs(ol) > 0].astype(complex)) / loop.dt if discrete else ol
+    feats = np.concatenate([cl_s, ol_s])
+    radii = []
+    for k, (w0, spread) in enumerate(axis):
+        p0 = 1j * w0
+        d = np.abs(feats - p0)
+        d = d[d > 10 * spread + 1e-9 * max(1.0, w0)]
+        near = float(d.min()) if d.size else max(1.0, w0)
+        for j, (w1, _) in enumerate(axis):
+            if j != k:
+                near = min(near, abs(w1 - w0) if w0 > 0 or w1 > 0 else near)
+        eps = max(min(1e-3 * near, 1e-3 * max(w0, near)), 100 * spread, 1e-12)
+        if eps > 0.3 * near:
+            warnings.append(f"open-loop poles near jω = {w0:.4g} rad/s are too close to other "
+                            "poles for a clean indentation; the Nyquist count may be unreliable")
+            eps = 0.3 * near
+        radii.append(eps)
+
+    pieces: list[_Piece] = []
+
+    def seg(a: float, b: float) -> None:
+        if b <= a:
+            return
+        if a == 0.0:
+            c = min(w_lo, 0.5 * b)
+            pieces.append(_Piece("axis", lambda t, c=c: 1j * (c * t), np.linspace(0, 1, 9)))
+            a = c
+        n = max(16, int(40 * math.log10(b / a)) + 1)
+        la, lb = math.log(a), math.log(b)
+        pieces.append(_Piece("axis", lambda t, la=la, lb=lb: 1j * np.exp(la + (lb - la) * t),
+                             np.linspace(0, 1, n)))
+
+    start = 0.0
+    for (w0, _), eps in zip(axis, radii, strict=True):
+        if w0 <= eps:
+            r = w0 + eps  # a pole at (or within eps of) the origin: quarter circle of radius r
+            pieces.append(_Piece("indent", lambda t, r=r: r * np.exp(1j * (np.pi / 2) * t),
+                                 np.linspace(0, 1, 17)))
+            start = r
+            continue
+        if discrete and abs(w0 - w_nyq) <= eps:
+            continue  # handled at the end
+        seg(start, w0 - eps)
+        pieces.append(_Piece("indent", lambda t, e=eps, w0=w0: 1j * w0 + e * np.exp(
+            1j * np.pi * (t - 0.5)), np.linspace(0, 1, 17)))
+        start = w0 + eps
+    if discrete:
+        end_pole = [(w0, e) for (w0, _), e in zip(axis, radii, strict=True)
+                    if abs(w0 - w_nyq) <= e and w0 > 0]
+        if end_pole:
+            e = end_pole[0][1]
+            seg(start, w_nyq - e)
+            pieces.append(_Piece("indent", lambda t, e=e: 1j * w_nyq + e * np.exp(
+                1j * (np.pi / 2) * (t - 1.0)), np.linspace(0, 1, 17)))
+        else:
+            seg(start, w_nyq)
+    else:
+        seg(start, W)
+        pieces.append(_Piece("arc", lambda t: W * np.exp(1j * (np.pi / 2) * (1.0 - t)),
+                             np.linspace(0, 1, 65)))
+    _refine(loop, pieces, warnings)
+    s = np.concatenate([pc.fn(pc.t) for pc in pieces])
+    kind = np.concatenate([[pc.kind] * pc.t.size for pc in pieces])
+    L = np.concatenate([pc.L for pc in pieces], axis=2)
+    vals = np.concatenate([pc.vals for pc in pieces], axis=1)
+    m = loop.n_channels
+    an = _Analysis(
+        loop=loop, pieces=pieces, s=s, kind=kind, L=L, det=vals[0], sub_det=vals[1:1 + m],
+        l=vals[1 + 2 * m:1 + 3 * m], open_unstable=_count_unstable(loop.open_loop_poles(),
+                                                                   discrete),
+        indented=tuple(1j * w0 for w0, _ in axis), warnings=warnings,
+        w_max=w_nyq if discrete else W)
+    loop._cache["analysis"] = an
+    return an
+
+
+def _winding(v: np.ndarray) -> tuple[int, float]:
+    """Counter-clockwise encirclements of 0 by f over the whole contour, from the upper half.
+
+    Returns the rounded count and the raw (unrounded) value.  The lower half
+    (complex conjugate points) contributes the same phase change.
+    """
+    fin = np.isfinite(v) & (v != 0)
+    ph = np.unwrap(np.angle(v[fin]))
+    raw = float((ph[-1] - ph[0]) / np.pi) if ph.size else 0.0
+    return int(round(raw)), raw
+
+
+def _unresolved(an: _Analysis, v: np.ndarray) -> str | None:
+    if not np.isfinite(v).all() or np.any(v == 0):
+        return ("the contour passes through a zero or pole of the function (a closed-loop pole "
+                "on the stability boundary): marginal")
+    return None
+
+
+# ---------------------------------------------------------------------------
+# result objects
+
+
+def _ro(a: object, dtype: type = float) -> np.ndarray:
+    arr = np.array(a, dtype=dtype)
+    arr.setflags(write=False)
+    return arr
+
+
+@dataclass(frozen=True, eq=False)
+class ReturnDifference:
+    """Return difference ``det(I + L(jω))`` and the generalised Nyquist verdict.
+
+    Attributes
+    ----------
+    omega : ndarray
+        Frequencies (rad/s) of ``det`` and ``W_pc`` (the user's grid, or the
+        refined automatic one).
+    det : ndarray, complex
+        ``det(I + L(jω))`` — paper 2's ``det(E − W^u)`` (eqs. 3–4).
+    W_pc : ndarray, complex
+        ``1 − det(I + L(jω))`` — paper 2's stability-defining transfer function (eq. 6);
+        the boundary is ``W_pc = 1``.
+    open_loop_unstable : int
+        ``P``: open-loop poles with Re s > 0 (|z| > 1 if discrete).
+    encirclements : int
+        ``N``: counter-clockwise encirclements of the origin by ``det(I + L)`` along the
+        whole Nyquist contour (indented to the right of imaginary-axis poles).
+    closed_loop_unstable : int
+        ``Z = P − N``.
+    stable : bool
+        ``Z == 0`` and no warning of a closed-loop pole on the boundary.
+    indented_poles : tuple of complex
+        Open-loop poles on the boundary (upper half, s-plane) the contour goes around.
+    min_distance : float
+        ``min σ_min(I + L(jω))`` on the frequency axis — how close the loop comes
+        to a closed-loop pole on the boundary (0 = on it).
+    warnings : tuple of str
+    """
+
+    omega: np.ndarray
+    det: np.ndarray
+    W_pc: np.ndarray
+    open_loop_unstable: int
+    encirclements: int
+    closed_loop_unstable: int
+    stable: bool
+    indented_poles: tuple[complex, ...]
+    min_distance: float
+    warnings: tuple[str, ...]
+
+    def to_dict(self) -> dict[str, Any]:
+        """JSON-ready summary (without the arrays)."""
+        return {"open_loop_unstable": self.open_loop_unstable,
+                "encirclements": self.encirclements,
+                "closed_loop_unstable": self.closed_loop_unstable, "stable": self.stable,
+                "indented_poles": [[p.real, p.imag] for p in self.indented_poles],
+                "min_distance": self.min_distance, "warnings": list(self.warnings)}
+
+
+def _axis_points(an: _Analysis) -> np.ndarray:
+    return an.kind == "axis"
+
+
+def _user_grid_check(an: _Analysis, omega: np.ndarray, values_user: np.ndarray,
+                     values_auto: np.ndarray, w_auto: np.ndarray, what: str) -> list[str]:
+    """Warn when the user grid misses phase changes the refined grid resolves."""
+    out: list[str] = []
+    if omega.size < 2:
+        return [f"omega has {omega.size} point(s); {what} cannot be judged on it"]
+    fin = np.isfinite(values_user) & (values_user != 0)
+    vu = values_user[fin]
+    wu = omega[fin]
+    if vu.size >= 2:
+        step = np.abs(np.angle(vu[1:] / vu[:-1]))
+        k = int(np.argmax(step))
+        if step[k] > np.pi / 2:
+            out.append(f"omega is too coarse: the phase of {what} changes by "
+                       f"{np.degrees(step[k]):.0f} deg between {wu[k]:.4g} and {wu[k + 1]:.4g} "
+                       "rad/s; use the automatic grid (omega=None) or a finer one")
+        # compare the phase change over the user range with the refined grid's
+        sel = (w_auto >= wu[0]) & (w_auto <= wu[-1])
+        va = values_auto[sel]
+        va = va[np.isfinite(va) & (va != 0)]
+        if va.size >= 2:
+            full = np.concatenate([[vu[0]], va, [vu[-1]]])
+            da = np.unwrap(np.angle(full))
+            du = np.unwrap(np.angle(vu))
+            if abs((da[-1] - da[0]) - (du[-1] - du[0])) > np.pi / 2:
+                msg = (f"omega is too coarse: on [{wu[0]:.4g}, {wu[-1]:.4g}] rad/s it shows a "
+                       f"phase change of {what} of {np.degrees(du[-1] - du[0]):.0f} deg, the "
+                       f"refined grid {np.degrees(da[-1] - da[0]):.0f} deg")
+                if not out:
+                    out.append(msg)
+    hi = an.w_max
+    if omega.max() < 0.01 * hi and not an.loop.is_discrete:
+        out.append(f"omega ends at {omega.max():.4g} rad/s, below the loop's dynamics "
+                   f"(up to ~{hi * 1e-3:.4g} rad/s): the Nyquist plot is incomplete")
+    return out
+
+
+def return_difference(loop: Loop, omega: object = None) -> ReturnDifference:
+    """Generalised Nyquist analysis of ``det(I + L)`` (paper 2, method 1, eqs. 3–6).
+
+    Parameters
+    ----------
+    loop : Loop
+    omega : array_like, optional
+        Frequencies (rad/s) at which to return ``det``.  Default: the refined
+        automatic grid.  The verdict always uses the refined contour; a user grid
+        too coarse to show the same phase change gets a warning.
+
+    Returns
+    -------
+    ReturnDifference
+
+    Examples
+    --------
+    >>> import control
+    >>> rd = return_difference(Loop(control.tf([2.0], [1.0, -1.0]), 1.0))  # 2/(s-1)
+    >>> rd.open_loop_unstable, rd.encirclements, rd.closed_loop_unstable, rd.stable
+    (1, 1, 0, True)
+    """
+    _check_loop(loop)
+    an = _build_analysis(loop)
+    warnings = list(an.warnings)
+    N, raw = _winding(an.det)
+    why = _unresolved(an, an.det)
+    if why:
+        warnings.append(why)
+    elif abs(raw - N) > 0.05:
+        warnings.append(f"the encirclement count {raw:.3f} is not close to an integer; "
+                        "a closed-loop pole is near the boundary")
+    ax = _axis_points(an)
+    w_auto = an.s[ax].imag
+    m = loop.n_channels
+    Lax = np.moveaxis(an.L[:, :, ax], 2, 0)
+    with np.errstate(all="ignore"):
+        fin = np.isfinite(Lax).all(axis=(1, 2))
+        sv = np.linalg.svd(np.eye(m) + Lax[fin], compute_uv=False)
+    min_dist = float(sv[:, -1].min()) if sv.size else math.nan
+    if omega is None:
+        w, det = w_auto, an.det[ax]
+    else:
+        w = _user_omega(omega, loop)
+        det = _det_on(loop, w)
+        warnings += _user_grid_check(an, w, det, an.det[ax], w_auto, "det(I + L)")
+    Z = an.open_unstable - N
+    stable = Z == 0 and why is None and abs(raw - N) <= 0.05
+    return ReturnDifference(
+        omega=_ro(w), det=_ro(det, complex), W_pc=_ro(1.0 - det, complex),
+        open_loop_unstable=an.open_unstable, encirclements=N, closed_loop_unstable=Z,
+        stable=bool(stable), indented_poles=an.indented, min_distance=min_dist,
+        warnings=tuple(warnings))
+
+
+def _user_omega(omega: object, loop: Loop) -> np.ndarray:
+    w = np.asarray(omega, dtype=float)
+    if w.ndim == 0:
+        w = w[None]
+    if w.ndim != 1 or w.size == 0:
+        raise LoopError(f"omega must be a non-empty 1-D array of frequencies (rad/s); got shape "
+                        f"{w.shape}")
+    if not np.isfinite(w).all() or np.any(w < 0):
+        raise LoopError("omega must hold finite non-negative frequencies in rad/s")
+    if np.any(np.diff(w) <= 0):
+        raise LoopError("omega must be strictly increasing")
+    if loop.is_discrete and w[-1] > math.pi / loop.dt * (1 + 1e-12):
+        raise LoopError(f"omega goes up to {w[-1]:.4g} rad/s, beyond the Nyquist frequency "
+                        f"π/T0 = {math.pi / loop.dt:.4g} rad/s of this discrete loop")
+    return w
+
+
+def _det_on(loop: Loop, w: np.ndarray) -> np.ndarray:
+    L = np.moveaxis(loop.frequency_response(w), 2, 0)
+    with np.errstate(all="ignore"):
+        return _safe_det(np.eye(loop.n_channels) + L)
+
+
+# ---------------------------------------------------------------------------
+# loop at a time (eqs. 7, 9-12)
+
+
+@dataclass(frozen=True, eq=False)
+class ChannelMargins:
+    """Classical margins of one loop broken at plant input ``channel``, the others closed.
+
+    The broken-loop transfer function (negative feedback) is
+    ``l_i = L_ii − L_io (I + L_oo)⁻¹ L_oi`` (paper 2's ``W_pc = −l_i``, eqs. 7, 11);
+    ``1 + l_i = det(I + L) / det(I + L_oo)`` (eq. 12).
+
+    Attributes
+    ----------
+    channel, name : int, str
+    gain_margin : float
+        Smallest factor ``k > 1`` on this channel's gain at which the loop
+        reaches the boundary (``1/|l_i|`` at a −180° crossing with ``|l_i| < 1``);
+        ``inf`` when there is none.
+    gain_margin_frequency : float
+        rad/s (nan when none).
+    lower_gain_margin : float
+        Largest factor ``k < 1`` at which the boundary is reached (``0.0`` when none).
+    lower_gain_margin_frequency : float
+    phase_margin : float
+        Degrees, ``(∠l_i mod 360) − 180`` at the gain crossover with the smallest
+        ``|PM|`` (python-control / MATLAB convention); ``inf`` without crossover.
+    phase_margin_frequency : float
+    delay_margin : float
+        Smallest extra delay (s) on this channel bringing ``l_i`` onto −1:
+        ``(PM mod 360°)/ω_c`` minimised over crossovers (``inf`` without crossover).
+    delay_margin_frequency : float
+    stability_margin : float
+        ``min |1 + l_i(jω)|``: the distance of the Nyquist plot from −1.
+    phase_crossings, gain_margins : ndarray
+        Every −180° crossing (rad/s) and ``1/|l_i|`` there (like ``allmargin``),
+        excluding crossings where ``|l_i| < 1e-4``.
+    gain_crossings, phase_margins, delay_margins : ndarray
+        Every crossover ``|l_i| = 1`` (rad/s), the phase margin (deg) and delay margin
+        (s) there.
+    open_loop_unstable : int
+        Unstable poles of ``l_i``: those of the loop with channel ``i`` open
+        (computed by the generalised Nyquist count of ``det(I + L_oo)``).
+    encirclements : int
+        Counter-clockwise encirclements of −1 by ``l_i`` along the whole contour.
+    closed_loop_unstable : int
+    stable : bool
+    omega, response : ndarray
+        The refined frequency grid and ``l_i(jω)`` on it (for Bode plots).
+    """
+
+    channel: int
+    name: str
+    gain_margin: float
+    gain_margin_frequency: float
+    lower_gain_margin: float
+    lower_gain_margin_frequency: float
+    phase_margin: float
+    phase_margin_frequency: float
+    delay_margin: float
+    delay_margin_frequency: float
+    stability_margin: float
+    phase_crossings: np.ndarray
+    gain_margins: np.ndarray
+    gain_crossings: np.ndarray
+    phase_margins: np.ndarray
+    delay_margins: np.ndarray
+    open_loop_unstable: int
+    encirclements: int
+    closed_loop_unstable: int
+    stable: bool
+    omega: np.ndarray
+    response: np.ndarray
+
+    def to_dict(self) -> dict[str, Any]:
+        """JSON-ready summary (without the frequency response arrays)."""
+        keys = ("channel", "name", "gain_margin", "gain_margin_frequency", "lower_gain_margin",
+                "lower_gain_margin_frequency", "phase_margin", "phase_margin_frequency",
+                "delay_margin", "delay_margin_frequency", "stability_margin",
+                "open_loop_unstable", "encirclements", "closed_loop_unstable", "stable")
+        out: dict[str, Any] = {k: getattr(self, k) for k in keys}
+        for k in ("phase_crossings", "gain_margins", "gain_crossings", "phase_margins",
+                  "delay_margins"):
+            out[k] = getattr(self, k).tolist()
+        return out
+
+
+@dataclass(frozen=True, eq=False)
+class LoopMargins:
+    """Loop-at-a-time margins of every channel (paper 2, method 2)."""
+
+    channels: tuple[ChannelMargins, ...]
+    stable: bool
+    warnings: tuple[str, ...]
+
+    def __getitem__(self, key: int | str) -> ChannelMargins:
+        if isinstance(key, str):
+            for c in self.channels:
+                if c.name == key:
+                    return c
+            raise KeyError(f"no channel {key!r}; channels are {[c.name for c in self.channels]}")
+        return self.channels[key]
+
+    def __len__(self) -> int:
+        return len(self.channels)
+
+    def __iter__(self):  # type: ignore[no-untyped-def]
+        return iter(self.channels)
+
+    def to_dict(self) -> dict[str, Any]:
+        """JSON-ready summary."""
+        return {"stable": self.stable, "warnings": list(self.warnings),
+                "channels": [c.to_dict() for c in self.channels]}
+
+
+def _l_at(loop: Loop, w: np.ndarray, i: int) -> np.ndarray:
+    x = (1j * w)
+    _, _, _, lval = _monitor(loop, x)
+    return lval[i]
+
+
+def _bisect(fun: Callable[[np.ndarray], np.ndarray], a: np.ndarray, b: np.ndarray,
+            fa: np.ndarray) -> np.ndarray:
+    """Vectorised bisection of sign changes of ``fun`` on brackets [a, b]."""
+    a, b, fa = a.copy(), b.copy(), fa.copy()
+    for _ in range(60):
+        mid = 0.5 * (a + b)
+        fm = fun(mid)
+        left = np.sign(fm) == np.sign(fa)
+        a = np.where(left, mid, a)
+        fa = np.where(left, fm, fa)
+        b = np.where(left, b, mid)
+        if np.all(b - a <= 4e-16 * np.maximum(np.abs(a), 1e-300)):
+            break
+    return 0.5 * (a + b)
+
+
+def _crossings(loop: Loop, an: _Analysis, i: int) -> tuple[np.ndarray, np.ndarray,
+                                                            np.ndarray, np.ndarray]:
+    """Phase crossings (ω, l) and gain crossings (ω, l) of l_i on the frequency axis."""
+    ax = _axis_points(an)
+    w = an.s[ax].imag
+    lv = an.l[i, ax]
+    order = np.argsort(w, kind="stable")
+    w, lv = w[order], lv[order]
+    keep = np.concatenate([[True], np.diff(w) > 0])
+    w, lv = w[keep], lv[keep]
+    # separate axis pieces (indentations break the axis): no bracket across a gap
+    gaps = set()
+    pos = 0
+    for pc in an.pieces:
+        if pc.kind != "axis":
+            gaps.add(pos)
+        else:
+            pos += pc.t.size
+    fin = np.isfinite(lv)
+    # --- phase crossings: Im l changes sign with Re l < 0
+    with np.errstate(all="ignore"):
+        im = lv.imag / np.abs(lv)
+        lm = np.log(np.abs(lv))
+
+    def brackets(f: np.ndarray, extra: np.ndarray) -> np.ndarray:
+        ok = fin[:-1] & fin[1:] & extra
+        return np.nonzero(ok & (np.sign(f[:-1]) * np.sign(f[1:]) < 0))[0]
+
+    big = np.abs(lv) >= _L_FLOOR
+    neg = lv.real < 0
+    kp = brackets(im, neg[:-1] & neg[1:] & (big[:-1] | big[1:]))
+    kg = brackets(lm, np.ones(w.size - 1, dtype=bool))
+    exact_p = np.nonzero(fin & (lv.imag == 0) & neg & big)[0]
+    exact_g = np.nonzero(fin & (np.abs(lv) == 1.0))[0]
+
+    def fim(x: np.ndarray) -> np.ndarray:
+        v = _l_at(loop, x, i) if loop.dt is None else _l_at(loop, x, i)
+        with np.errstate(all="ignore"):
+            return v.imag / np.abs(v)
+
+    def flm(x: np.ndarray) -> np.ndarray:
+        v = _l_at(loop, x, i)
+        with np.errstate(all="ignore"):
+            return np.log(np.abs(v))
+
+    wp = _bisect(fim, w[kp], w[kp + 1], im[kp]) if kp.size else np.zeros(0)
+    wg = _bisect(flm, w[kg], w[kg + 1], lm[kg]) if kg.size else np.zeros(0)
+    wp = np.sort(np.concatenate([wp, w[exact_p]]))
+    wg = np.sort(np.concatenate([wg, w[exact_g]]))
+    lp = _l_at(loop, wp, i) if wp.size else np.zeros(0, complex)
+    lg = _l_at(loop, wg, i) if wg.size else np.zeros(0, complex)
+    sel = lp.real < 0
+    return wp[sel], lp[sel], wg, lg
+
+
+def loop_margins(loop: Loop, omega: object = None) -> LoopMargins:
+    """Loop-at-a-time margins (paper 2, eqs. 7, 9–12), one entry per channel.
+
+    Channel ``i`` is broken at its plant input with every other channel closed;
+    its loop transfer function ``l_i = L_ii − L_io (I + L_oo)⁻¹ L_oi`` gets the
+    classical margins (see :class:`ChannelMargins`).  Crossings are found on the
+    refined automatic grid and located by bisection to machine precision.
+
+    Parameters
+    ----------
+    loop : Loop
+    omega : array_like, optional
+        Extra frequencies (rad/s); ``response`` is returned on them, and a
+        warning is added when they alone would have missed a crossing.
+
+    Examples
+    --------
+    >>> import control
+    >>> mg = loop_margins(Loop(control.tf([4.0], [1.0, 3.0, 3.0, 1.0]), 1.0))  # 4/(s+1)^3
+    >>> round(mg[0].gain_margin, 6), round(mg[0].gain_margin_frequency ** 2, 6)
+    (2.0, 3.0)
+    """
+    _check_loop(loop)
+    an = _build_analysis(loop)
+    warnings = list(an.warnings)
+    chans = []
+    m = loop.n_channels
+    ax = _axis_points(an)
+    w_auto = an.s[ax].imag
+    user = None if omega is None else _user_omega(omega, loop)
+    for i in range(m):
+        wp, lp, wg, lg = _crossings(loop, an, i)
+        with np.errstate(divide="ignore"):
+            gms = 1.0 / np.abs(lp)
+        up = gms > 1.0
+        dn = gms < 1.0
+        if up.any():
+            k = int(np.argmin(np.where(up, gms, np.inf)))
+            gm, gmw = float(gms[k]), float(wp[k])
+        else:
+            gm, gmw = math.inf, math.nan
+        if dn.any():
+            k = int(np.argmax(np.where(dn, gms, -np.inf)))
+            lgm, lgmw = float(gms[k]), float(wp[k])
+        else:
+            lgm, lgmw = 0.0, math.nan
+        pms = np.remainder(np.angle(lg, deg=True), 360.0) - 180.0
+        with np.errstate(divide="ignore", invalid="ignore"):
+            dms = np.where(wg > 0, np.radians(np.remainder(pms, 360.0)) / wg, np.inf)
+        if pms.size:
+            k = int(np.argmin(np.abs(pms)))
+            pm, pmw = float(pms[k]), float(wg[k])
+            k2 = int(np.argmin(dms))
+            dm, dmw = float(dms[k2]), float(wg[k2])
+        else:
+            pm = pmw = dm = dmw = math.nan
+            pm, dm = math.inf, math.inf
+        # Nyquist count of this broken loop: P_i from det(I + L_oo), then 1 + l_i
+        if m == 1:
+            Pi = an.open_unstable
+        else:
+            Nsub, raw_sub = _winding(an.sub_det[i])
+            Pi = an.open_unstable - Nsub
+            if _unresolved(an, an.sub_det[i]):
+                warnings.append(f"channel {loop.channel_names[i]!r}: with it open, the other "
+                                "loops have a closed-loop pole on the stability boundary")
+        one_l = 1.0 + an.l[i]
+        Ni, raw = _winding(one_l)
+        why = _unresolved(an, one_l)
+        Zi = Pi - Ni
+        stable_i = Zi == 0 and why is None and abs(raw - Ni) <= 0.05
+        ok = np.isfinite(an.l[i, ax])
+        sm = float(np.min(np.abs(1.0 + an.l[i, ax][ok]))) if ok.any() else math.nan
+        if user is None:
+            w_out = w_auto
+            resp = an.l[i, ax]
+        else:
+            w_out = user
+            resp = _l_at(loop, user, i)
+            warnings += _missed_crossings(user, resp, wp, wg, loop.channel_names[i])
+        chans.append(ChannelMargins(
+            channel=i, name=loop.channel_names[i], gain_margin=gm, gain_margin_frequency=gmw,
+            lower_gain_margin=lgm, lower_gain_margin_frequency=lgmw, phase_margin=pm,
+            phase_margin_frequency=pmw, delay_margin=dm, delay_margin_frequency=dmw,
+            stability_margin=sm, phase_crossings=_ro(wp), gain_margins=_ro(gms),
+            gain_crossings=_ro(wg), phase_margins=_ro(pms), delay_margins=_ro(dms),
+            open_loop_unstable=Pi, encirclements=Ni, closed_loop_unstable=Zi,
+            stable=bool(stable_i), omega=_ro(w_out), response=_ro(resp, complex)))
+    return LoopMargins(channels=tuple(chans), stable=all(c.stable for c in chans),
+                       warnings=tuple(dict.fromkeys(warnings)))
+
+
+def _missed_crossings(w: np.ndarray, resp: np.ndarray, wp: np.ndarray, wg: np.ndarray,
+                      name: str) -> list[str]:
+    with np.errstate(all="ignore"):
+        lm = np.log(np.abs(resp))
+        im = resp.imag
+    out = []
+    ng_user = int(np.sum(np.sign(lm[:-1]) * np.sign(lm[1:]) < 0))
+    inside_g = int(np.sum((wg >= w[0]) & (wg <= w[-1])))
+    inside_p = int(np.sum((wp >= w[0]) & (wp <= w[-1])))
+    neg = (resp.real[:-1] < 0) & (resp.real[1:] < 0)
+    np_user = int(np.sum((np.sign(im[:-1]) * np.sign(im[1:]) < 0) & neg))
+    if ng_user < inside_g or np_user < inside_p:
+        out.append(f"channel {name!r}: omega is too coarse — it shows {ng_user} gain and "
+                   f"{np_user} phase crossings where the refined grid finds {inside_g} and "
+                   f"{inside_p}; the margins reported come from the refined grid")
+    return out
+
+
+# ---------------------------------------------------------------------------
+# characteristic loci (eq. 13)
+
+
+def _track(E: np.ndarray) -> np.ndarray:
+    """Order eigenvalue sets (N, m) so that each column varies continuously.
+
+    Consecutive sets are matched by the assignment minimising the total squared
+    distance (Hungarian algorithm), so no two loci swap at near-crossings as
+    long as the grid resolves them.
+    """
+    out = E.copy()
+    for k in range(1, E.shape[0]):
+        prev = out[k - 1]
+        cur = E[k]
+        if not (np.isfinite(prev).all() and np.isfinite(cur).all()):
+            continue
+        cost = np.abs(prev[:, None] - cur[None, :]) ** 2
+        _, col = linear_sum_assignment(cost)
+        out[k] = cur[col]
+    return out
+
+
+@dataclass(frozen=True, eq=False)
+class CharacteristicLoci:
+    """Characteristic loci: eigenvalues of ``L(jω)`` tracked over frequency.
+
+    Attributes
+    ----------
+    omega : ndarray
+    loci : ndarray, complex, shape (m, N)
+        ``λ_i(L(jω))``; paper 2 (eq. 13) plots ``λ_i(W^u) = −λ_i``.
+    half_turns : ndarray, shape (m,)
+        Phase change of ``1 + λ_i`` along the upper half contour, in units of π
+        (the loci of the lower half are the complex conjugates); their sum is the
+        number of encirclements of −1 by all loci together.
+    encirclements : int
+        Counter-clockwise encirclements of −1 by the loci together (= those of
+        the origin by ``det(I + L)``).
+    open_loop_unstable, closed_loop_unstable : int
+    stable : bool
+    crossing_gains : tuple of ndarray
+        Per locus: factors ``k = 1/|λ|`` at its crossings of the negative real axis —
+        a common gain ``k`` on every channel puts that locus through −1.
+    deciding : int
+        The locus that decides: the one reaching −1 first as a common gain grows
+        from 1 (smallest upward factor; if none, the one closest to −1).
+    deciding_gain : float
+        That factor (``inf`` if no locus crosses the negative real axis beyond −1).
+    min_distance : ndarray, shape (m,)
+        ``min |1 + λ_i(jω)|`` of each locus.
+    warnings : tuple of str
+    """
+
+    omega: np.ndarray
+    loci: np.ndarray
+    half_turns: np.ndarray
+    encirclements: int
+    open_loop_unstable: int
+    closed_loop_unstable: int
+    stable: bool
+    crossing_gains: tuple[np.ndarray, ...]
+    deciding: int
+    deciding_gain: float
+    min_distance: np.ndarray
+    warnings: tuple[str, ...]
+
+    def to_dict(self) -> dict[str, Any]:
+        """JSON-ready summary."""
+        return {"half_turns": self.half_turns.tolist(), "encirclements": self.encirclements,
+                "open_loop_unstable": self.open_loop_unstable,
+                "closed_loop_unstable": self.closed_loop_unstable, "stable": self.stable,
+                "crossing_gains": [g.tolist() for g in self.crossing_gains],
+                "deciding": self.deciding, "deciding_gain": self.deciding_gain,
+                "min_distance": self.min_distance.tolist(), "warnings": list(self.warnings)}
+
+
+def _eig_stack(L: np.ndarray) -> np.ndarray:
+    Lt = np.moveaxis(L, 2, 0)
+    out = np.full(Lt.shape[:2], complex(np.nan, np.nan))
+    ok = np.isfinite(Lt).all(axis=(1, 2))
+    if ok.any():
+        out[ok] = np.linalg.eigvals(Lt[ok])
+    return out
+
+
+def _refined_loci(an: _Analysis) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Contour points, tracked eigenvalues (N, m); extra points where loci move fast."""
+    key = "loci"
+    if key in an.loop._cache:
+        return an.loop._cache[key]
+    loop = an.loop
+    pieces = []
+    for pc in an.pieces:
+        t = pc.t.copy()
+        L = pc.L.copy()
+        for _ in range(8):
+            E = _track(_eig_stack(L))
+            d = np.abs(np.diff(E, axis=0))
+            scale = 0.1 * (1.0 + np.abs(E[:-1])) if E.shape[1] == 1 else np.minimum(
+                0.1 * (1.0 + np.abs(E[:-1])), 0.3 * _separation(E[:-1]))
+            with np.errstate(invalid="ignore"):
+                bad = np.any(d > scale, axis=1)
+            bad &= np.isfinite(d).all(axis=1)
+            # loci below the floor cannot reach -1: ignore their fine motion
+            bad &= np.any(np.abs(E[:-1]) > 1e-3, axis=1)
+            if not bad.any() or t.size > _MAX_POINTS:
+                break
+            idx = np.nonzero(bad)[0]
+            tm = 0.5 * (t[idx] + t[idx + 1])
+            Lm = loop.transfer_at(pc.fn(tm))
+            order = np.argsort(np.concatenate([t, tm]), kind="stable")
+            t = np.concatenate([t, tm])[order]
+            L = np.concatenate([L, Lm], axis=2)[:, :, order]
+        pieces.append((pc.fn(t), np.full(t.size, pc.kind), L))
+    s = np.concatenate([p[0] for p in pieces])
+    kind = np.concatenate([p[1] for p in pieces])
+    E = _track(_eig_stack(np.concatenate([p[2] for p in pieces], axis=2)))
+    res = (s, kind, E)
+    an.loop._cache[key] = res
+    return res
+
+
+def _separation(E: np.ndarray) -> np.ndarray:
+    m = E.shape[1]
+    d = np.abs(E[:, :, None] - E[:, None, :]) + np.where(np.eye(m, dtype=bool), np.inf, 0)[None]
+    return np.min(d, axis=2)
+
+
+def characteristic_loci(loop: Loop, omega: object = None) -> CharacteristicLoci:
+    """Characteristic loci ``λ_i(L(jω))`` (paper 2, method 3, eq. 13), tracked.
+
+    The generalised Nyquist theorem: the closed loop is stable iff the loci
+    together encircle −1 counter-clockwise ``P`` times (Desoer & Wang 1980;
+    MacFarlane & Postlethwaite 1977).
+
+    Examples
+    --------
+    >>> import numpy as np, control
+    >>> P = control.ss([[-1.0, 0], [0, -2.0]], np.eye(2), np.eye(2), np.zeros((2, 2)))
+    >>> cl = characteristic_loci(Loop(P, np.diag([1.0, 4.0])))
+    >>> cl.stable, cl.encirclements
+    (True, 0)
+    """
+    _check_loop(loop)
+    an = _build_analysis(loop)
+    warnings = list(an.warnings)
+    s, kind, E = _refined_loci(an)
+    one = 1.0 + E
+    m = loop.n_channels
+    half = np.zeros(m)
+    for i in range(m):
+        v = one[:, i]
+        fin = np.isfinite(v) & (v != 0)
+        ph = np.unwrap(np.angle(v[fin]))
+        half[i] = (ph[-1] - ph[0]) / np.pi if ph.size else 0.0
+    raw = float(half.sum())
+    N = int(round(raw))
+    if abs(raw - N) > 0.05:
+        warnings.append(f"the loci's encirclement count {raw:.3f} is not close to an integer: "
+                        "a closed-loop pole is near the boundary")
+    Z = an.open_unstable - N
+    ax = kind == "axis"
+    w_auto = s[ax].imag
+    Eax = E[ax]
+    cg = []
+    mind = np.zeros(m)
+    best = (math.inf, 0)
+    for i in range(m):
+        lam = Eax[:, i]
+        fin = np.isfinite(lam)
+        lam_f, w_f = lam[fin], w_auto[fin]
+        mind[i] = float(np.min(np.abs(1.0 + lam_f))) if lam_f.size else math.nan
+        im = lam_f.imag
+        k = np.nonzero((np.sign(im[:-1]) * np.sign(im[1:]) < 0) & (lam_f.real[:-1] < 0)
+                       & (lam_f.real[1:] < 0))[0]
+        # linear interpolation of the crossing is enough for the factor's leading digits;
+        # exact crossing values are what the loop-at-a-time margins give
+        wts = im[k] / (im[k] - im[k + 1])
+        x = lam_f.real[k] + wts * (lam_f.real[k + 1] - lam_f.real[k])
+        zero_cross = lam_f[(lam_f.imag == 0) & (lam_f.real < 0)].real
+        vals = np.concatenate([x, zero_cross])
+        vals = vals[np.abs(vals) >= _L_FLOOR]
+        gains = np.sort(1.0 / np.abs(vals))
+        cg.append(_ro(gains))
+        up = gains[gains > 1.0]
+        if up.size and up[0] < best[0]:
+            best = (float(up[0]), i)
+        del w_f
+    if math.isinf(best[0]):
+        best = (math.inf, int(np.nanargmin(mind)) if np.isfinite(mind).any() else 0)
+    why = _unresolved(an, an.det)
+    if why:
+        warnings.append(why)
+    stable = Z == 0 and why is None and abs(raw - N) <= 0.05
+    if omega is None:
+        w_out, loci = w_auto, Eax.T
+    else:
+        w_out = _user_omega(omega, loop)
+        Eu = _track(_eig_stack(loop.frequency_response(w_out)))
+        loci = Eu.T
+        d = np.abs(np.diff(Eu, axis=0))
+        if Eu.shape[0] > 1 and np.nanmax(d / (1.0 + np.abs(Eu[:-1]))) > 0.5:
+            warnings.append("omega is too coarse to track the loci continuously (a locus jumps "
+                            "by more than half its size between neighbouring frequencies); the "
+                            "verdict comes from the refined grid")
+    return CharacteristicLoci(
+        omega=_ro(w_out), loci=_ro(loci, complex), half_turns=_ro(half), encirclements=N,
+        open_loop_unstable=an.open_unstable, closed_loop_unstable=Z, stable=bool(stable),
+        crossing_gains=tuple(cg), deciding=int(best[1]), deciding_gain=float(best[0]),
+        min_distance=_ro(mind), warnings=tuple(warnings))
+
+
+# ---------------------------------------------------------------------------
+# the output (state) cut
+
+
+@dataclass(frozen=True, eq=False)
+class OutputCut:
+    """The loop cut at the plant outputs: ``P K`` (paper 2's ``W^y = W D``).
+
+    Attributes
+    ----------
+    omega : ndarray
+    eigenvalues : ndarray, complex, shape (p, N)
+        Eigenvalues of ``P(jω) K(jω)`` (with delays and gains): the first
+        ``min(m, p)`` rows matched to the input-cut loci, the rest the extra ones.
+    extra_zeros : int
+        ``|p − m|``: eigenvalues that are identically zero (rank ``P K ≤ m``).
+    extra_max : float
+        ``max |extra eigenvalue| / max(1, ‖P K‖)`` — numerically zero.
+    match_error : float
+        ``max |λ_i(P K) − λ_i(K P)| / max(1, |λ_i|)`` over the grid.
+    det_error : float
+        ``max |det(I + P K) − det(I + K P)| / max(1, |det|)`` (Sylvester's identity).
+    encirclements, closed_loop_unstable : int
+        Generalised Nyquist count of ``det(I + P K)`` — the same verdict as the input cut.
+    stable : bool
+    warnings : tuple of str
+    """
+
+    omega: np.ndarray
+    eigenvalues: np.ndarray
+    extra_zeros: int
+    extra_max: float
+    match_error: float
+    det_error: float
+    encirclements: int
+    closed_loop_unstable: int
+    stable: bool
+    warnings: tuple[str, ...]
+
+    def to_dict(self) -> dict[str, Any]:
+        """JSON-ready summary."""
+        return {"extra_zeros": self.extra_zeros, "extra_max": self.extra_max,
+                "match_error": self.match_error, "det_error": self.det_error,
+                "encirclements": self.encirclements,
+                "closed_loop_unstable": self.closed_loop_unstable, "stable": self.stable,
+                "warnings": list(self.warnings)}
+
+
+def output_cut(loop: Loop, omega: object = None) -> OutputCut:
+    """The output (state-vector) cut ``P K`` compared with the input cut ``K P``.
+
+    Paper 2 (section 1.4): ``W^y = W D`` has rank ≤ m, so ``p − m`` of its
+    eigenvalues are zero and the others equal those of ``W^u = D W``; both cuts
+    give the same boundary.  Here shown numerically on the frequency grid, and
+    the Nyquist count of ``det(I + P K)`` computed along the same contour.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> oc = output_cut(Loop(np.ones((3, 1)) * 0.5, np.ones((1, 3))))
+    >>> oc.extra_zeros, oc.stable
+    (2, True)
+    """
+    _check_loop(loop)
+    an = _build_analysis(loop)
+    warnings = list(an.warnings)
+    m, p = loop.n_channels, loop.n_outputs
+    Lo_c = loop.transfer_at(an.s, cut="output")  # (p, p, Nc)
+    with np.errstate(all="ignore"):
+        det_o = _safe_det(np.eye(p) + np.moveaxis(Lo_c, 2, 0))
+    N, raw = _winding(det_o)
+    why = _unresolved(an, det_o)
+    if why:
+        warnings.append(why)
+    Z = an.open_unstable - N
+    if omega is None:
+        ax = _axis_points(an)
+        w = an.s[ax].imag
+        Li = an.L[:, :, ax]
+        Lo = Lo_c[:, :, ax]
+    else:
+        w = _user_omega(omega, loop)
+        Li = loop.frequency_response(w)
+        Lo = loop.output_frequency_response(w)
+    Ei = _eig_stack(Li)  # (N, m)
+    Eo = _eig_stack(Lo)  # (N, p)
+    k = min(m, p)
+    big, small = (Eo, Ei) if p >= m else (Ei, Eo)
+    ordered = np.full(big.shape, complex(np.nan, np.nan))
+    match_err = 0.0
+    extra_max = 0.0
+    with np.errstate(all="ignore"):
+        norm = np.maximum(1.0, np.abs(np.moveaxis(Lo if p >= m else Li, 2, 0)).sum(axis=(1, 2)))
+    for j in range(big.shape[0]):
+        if not (np.isfinite(big[j]).all() and np.isfinite(small[j]).all()):
+            continue
+        cost = np.abs(small[j][:, None] - big[j][None, :])
+        r, c = linear_sum_assignment(cost)
+        rest = np.setdiff1d(np.arange(big.shape[1]), c)
+        ordered[j, :k] = big[j, c[np.argsort(r)]]
+        ordered[j, k:] = big[j, rest]
+        match_err = max(match_err, float(np.max(cost[r, c] / np.maximum(1.0,
+                                                                          np.abs(small[j][r])))))
+        if rest.size:
+            extra_max = max(extra_max, float(np.max(np.abs(big[j, rest])) / norm[j]))
+    with np.errstate(all="ignore"):
+        di = _safe_det(np.eye(m) + np.moveaxis(Li, 2, 0))
+        do = _safe_det(np.eye(p) + np.moveaxis(Lo, 2, 0))
+        ok = np.isfinite(di) & np.isfinite(do)
+        det_err = float(np.max(np.abs(di[ok] - do[ok]) / np.maximum(1.0, np.abs(di[ok])))) \
+            if ok.any() else math.nan
+    stable = Z == 0 and why is None and abs(raw - N) <= 0.05
+    return OutputCut(omega=_ro(w), eigenvalues=_ro(ordered.T, complex), extra_zeros=abs(p - m),
+                     extra_max=extra_max, match_error=match_err, det_error=det_err,
+                     encirclements=N, closed_loop_unstable=Z, stable=bool(stable),
+                     warnings=tuple(warnings))
+
+
+# ---------------------------------------------------------------------------
+
+
+def is_stable(loop: Loop, method: str = "poles", *, pade_order: int | None = None) -> bool:
+    """Is the closed loop (asymptotically) stable, judged by ``method``?
+
+    Parameters
+    ----------
+    loop : Loop
+    method : {"poles", "return_difference", "loop_at_a_time", "characteristic_loci",
+              "output_cut"}
+        ``"poles"``: every closed-loop pole (delays by Padé of ``pade_order``)
+        has Re s < 0 (|z| < 1); a pole within 1e-6·max(1, |p|) of the boundary
+        counts as not stable.  The others: the frequency methods' verdicts
+        (exact delays).
+
+    Examples
+    --------
+    >>> import control
+    >>> loop = Loop(control.tf([2.0], [1.0, -1.0]), 1.0)
+    >>> [is_stable(loop, m) for m in METHODS]
+    [True, True, True, True, True]
+    """
+    _check_loop(loop)
+    if method == "poles":
+        p = closed_loop_poles(loop, pade_order=pade_order)
+        if p.size == 0:
+            return True
+        tol = _pole_tol(p)
+        if loop.is_discrete:
+            return bool(np.all(np.abs(p) < 1.0 - tol))
+        return bool(np.all(p.real < -tol))
+    if method == "return_difference":
+        return return_difference(loop).stable
+    if method == "loop_at_a_time":
+        return loop_margins(loop).stable
+    if method == "characteristic_loci":
+        return characteristic_loci(loop).stable
+    if method == "output_cut":
+        return output_cut(loop).stable
+    raise LoopError(f"unknown method {method!r}; expected one of {list(METHODS)}")
