@@ -212,3 +212,19 @@ def test_bad_input() -> None:
         pareto_front(np.array([[1.0, 0.0], [2.0, 0.0]]), [0])
     with pytest.raises(ReconfigurationError, match="rank_tol"):
         pareto_front(np.eye(2), [0], rank_tol=-1)
+
+
+def test_plot_front_draws_front_and_steps() -> None:
+    from aeroftc.plots import plot_front
+
+    ac = aeroftc.airliner()
+    front = pareto_front(ac, "stabilizer")
+    rec = reconfigure(ac, "stabilizer")
+    opt = aeroftc.reconfigure_within_limits(ac, "stabilizer", envelope=0.5)
+    fig = plot_front(front, rec, laws=[("constrained optimum", opt)])
+    ax = fig.axes[0]
+    labels = [ln.get_label() for ln in ax.get_lines()]
+    assert any("front" in s for s in labels) and any("paper 1" in s for s in labels)
+    steps = next(ln for ln in ax.get_lines() if "paper 1" in ln.get_label())
+    # the distinct non-zero steps ξ = 0, 2, 3 (ξ = 1 duplicates ξ = 0; ξ ≥ 4 have μ ≈ 0)
+    assert len(steps.get_xdata()) == 3

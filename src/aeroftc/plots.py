@@ -19,7 +19,7 @@ if TYPE_CHECKING:
     from .simulation import SimulationResult
 
 __all__ = ["plot_power_error", "new_figure", "plot_coverage",
-           "plot_simulation", "plot_simulation_comparison"]
+           "plot_simulation", "plot_simulation_comparison", "plot_front"]
 
 
 def new_figure(*, nrows: int = 1, ncols: int = 1, figsize: tuple[float, float] = (6.4, 4.4),
@@ -266,4 +266,50 @@ def plot_simulation_comparison(
         axes[rows - 1][j].set_xlabel("t (s)", fontsize=8)  # type: ignore[index]
     fig.suptitle(title or f"{results[0].model}: " + " / ".join(r.label for r in results),
                  fontsize=10)
+    return fig
+
+
+def plot_front(front: object, rec: Reconfiguration | None = None, *,
+               laws: Sequence[tuple[str, object]] = (), ax: object = None) -> Figure:
+    """The continuous power–error front with paper 1's discrete steps on it.
+
+    ``front`` is an :class:`aeroftc.ParetoFront`; ``rec`` (optional) the
+    :class:`aeroftc.Reconfiguration` whose steps ``(ε(ξ), μ(ξ))`` are marked
+    (they lie on or above the front); ``laws`` are extra ``(label, law)``
+    pairs with ``.mu`` and ``.eps`` (e.g. constrained optima).  Log–log axes;
+    values below 1e-12 of the largest (rounding zeros) are not drawn.
+    """
+    if ax is None:
+        fig, ax = new_figure()
+    else:
+        fig = ax.figure  # type: ignore[attr-defined]
+    mu, eps = front.curve(400)  # type: ignore[attr-defined]
+    top = max(float(front.mu_pinv), 1e-300)  # type: ignore[attr-defined]
+    ezero = float(front.eps_zero)  # type: ignore[attr-defined]
+    ok = (mu > 1e-12 * top) & (eps > 1e-12 * ezero)
+    ax.plot(eps[ok], mu[ok], "-", color="C0", lw=1.6,  # type: ignore[attr-defined]
+            label="front ε*(μ) (Tikhonov filter factors)")
+    if rec is not None:
+        pts = [(s.eps, s.mu, s.xi) for s in rec.steps
+               if s.duplicate_of is None and s.mu > 1e-12 * top and s.eps > 1e-12 * ezero]
+        if pts:
+            e, m, xi = zip(*pts, strict=True)
+            ax.plot(e, m, "s", color="C3", ms=6, mfc="none",  # type: ignore[attr-defined]
+                    label="paper 1 steps ξ (eq. 28)")
+            for x, y, k in pts:
+                ax.annotate(f"ξ={k}", (x, y), textcoords="offset points",  # type: ignore
+                            xytext=(5, 4), fontsize=8)
+        ax.axhline(rec.mu_max, color="C2", ls="--", lw=1,  # type: ignore[attr-defined]
+                   label=f"μ_max = {rec.mu_max:.4g}")
+    for k, (label, law) in enumerate(laws):
+        ax.plot([law.eps], [law.mu], marker="o^vD*"[k % 5], ls="none",  # type: ignore
+                color=f"C{(k + 4) % 10}", ms=7, label=label)
+    ax.set_xscale("log")  # type: ignore[attr-defined]
+    ax.set_yscale("log")  # type: ignore[attr-defined]
+    ax.set_xlabel("error ε = ‖B − B_f H‖_F")  # type: ignore[attr-defined]
+    ax.set_ylabel("power μ = ‖K‖_F")  # type: ignore[attr-defined]
+    ax.set_title(f"Power–error front: {front.model}, failed "  # type: ignore
+                 f"{front.failure.label()}", fontsize=10)  # type: ignore[attr-defined]
+    ax.legend(fontsize=7)  # type: ignore[attr-defined]
+    ax.grid(True, which="both", alpha=0.3)  # type: ignore[attr-defined]
     return fig
