@@ -226,5 +226,4 @@ def test_plot_front_draws_front_and_steps() -> None:
     labels = [ln.get_label() for ln in ax.get_lines()]
     assert any("front" in s for s in labels) and any("paper 1" in s for s in labels)
     steps = next(ln for ln in ax.get_lines() if "paper 1" in ln.get_label())
-    # the distinct non-zero steps ξ = 0, 2, 3 (ξ = 1 duplicates ξ = 0; ξ ≥ 4 have μ ≈ 0)
-    assert len(steps.get_xdata()) == 3
+    assert len(steps.get_xdata()) == len(rec.distinct_steps())   # ξ = 1 duplicates ξ = 0

@@ -277,28 +277,25 @@ def plot_front(front: object, rec: Reconfiguration | None = None, *,
     :class:`aeroftc.Reconfiguration` whose steps ``(ε(ξ), μ(ξ))`` are marked
     (they lie on or above the front); ``laws`` are extra ``(label, law)``
     pairs with ``.mu`` and ``.eps`` (e.g. constrained optima).  Log–log axes;
-    values below 1e-12 of the largest (rounding zeros) are not drawn.
+    values below 1e-9 of the largest (rounding zeros) are drawn at that floor.
     """
     if ax is None:
         fig, ax = new_figure()
     else:
         fig = ax.figure  # type: ignore[attr-defined]
     mu, eps = front.curve(400)  # type: ignore[attr-defined]
-    top = max(float(front.mu_pinv), 1e-300)  # type: ignore[attr-defined]
-    ezero = float(front.eps_zero)  # type: ignore[attr-defined]
-    ok = (mu > 1e-12 * top) & (eps > 1e-12 * ezero)
-    ax.plot(eps[ok], mu[ok], "-", color="C0", lw=1.6,  # type: ignore[attr-defined]
+    fm = 1e-9 * max(float(front.mu_pinv), 1e-300)  # type: ignore[attr-defined]
+    fe = 1e-9 * max(float(front.eps_zero), 1e-300)  # type: ignore[attr-defined]
+    ax.plot(np.maximum(eps, fe), np.maximum(mu, fm), "-", color="C0", lw=1.6,  # type: ignore
             label="front ε*(μ) (Tikhonov filter factors)")
     if rec is not None:
-        pts = [(s.eps, s.mu, s.xi) for s in rec.steps
-               if s.duplicate_of is None and s.mu > 1e-12 * top and s.eps > 1e-12 * ezero]
-        if pts:
-            e, m, xi = zip(*pts, strict=True)
-            ax.plot(e, m, "s", color="C3", ms=6, mfc="none",  # type: ignore[attr-defined]
-                    label="paper 1 steps ξ (eq. 28)")
-            for x, y, k in pts:
-                ax.annotate(f"ξ={k}", (x, y), textcoords="offset points",  # type: ignore
-                            xytext=(5, 4), fontsize=8)
+        pts = [(max(s.eps, fe), max(s.mu, fm), s.xi) for s in rec.distinct_steps()]
+        e, m, xi = zip(*pts, strict=True)
+        ax.plot(e, m, "s", color="C3", ms=6, mfc="none",  # type: ignore[attr-defined]
+                label="paper 1 steps ξ (eq. 28)")
+        for x, y, k in pts:
+            ax.annotate(f"ξ={k}", (x, y), textcoords="offset points",  # type: ignore
+                        xytext=(5, 4), fontsize=8)
         ax.axhline(rec.mu_max, color="C2", ls="--", lw=1,  # type: ignore[attr-defined]
                    label=f"μ_max = {rec.mu_max:.4g}")
     for k, (label, law) in enumerate(laws):
