@@ -135,9 +135,107 @@ def check_reconfiguration(data: dict[str, Any]) -> int:
     return assert_same(data, want)
 
 
+def check_simulation(data: dict[str, Any]) -> int:
+    from aeroftc.simulation import scenarios, simulate_many
+
+    ac = aeroftc.airliner()
+    spec = "stabilizer:step:-7.5@1"
+    assert report_mod.SIMULATION_COMMAND == spec
+    runs = scenarios(spec, failures=[None, "stabilizer"], laws=["none", "pinv", "selected"])
+    batch = simulate_many(ac, runs, t_final=20.0, dt=0.02)
+    states = ["alpha", "theta", "omega_z"]
+    shown = ["elevator_left", "aileron_left", "spoiler_left"]
+    healthy, pinv, sel = batch[0], batch[2], batch[3]
+    assert pinv.label.endswith("pinv") and sel.label.endswith("selected")
+    ail = ["aileron_left", "aileron_right"]
+    want = {
+        "command": spec, "t_final": 20.0, "dt": 0.02, "labels": list(batch.labels),
+        "runs": [{"label": r.label, "within_limits": r.within_limits,
+                  "limit_use": [u.to_dict() for u in r.limit_use],
+                  "deviation_from_healthy": r.deviation_from(healthy, states)} for r in batch],
+        "series": {r.label: {"t": r.time, **{s: r.state(s) for s in states},
+                             **{f"demand_{s}": r.demand(s) for s in shown},
+                             **{f"deflection_{s}": r.deflection(s) for s in shown}}
+                   for r in batch},
+        "pseudo_inverse_aileron_peak_ratio": max(pinv.use(s).peak_ratio for s in ail),
+        "aileron_reduction": max(abs(pinv.use(s).peak_demand_deg) for s in ail)
+        / max(abs(sel.use(s).peak_demand_deg) for s in ail),
+    }
+    n = assert_same(data, want)
+    # independently of LimitUse: the aileron demand over its travel, from the raw series
+    lo, hi = ac.limits_of("aileron_left")
+    d = np.asarray(data["series"][pinv.label]["demand_aileron_left"])
+    assert data["pseudo_inverse_aileron_peak_ratio"] == pytest.approx(
+        max(d.max() / hi, d.min() / lo), rel=1e-12)
+    assert 2.5 < data["pseudo_inverse_aileron_peak_ratio"] < 3.5   # paper: "about 3 times"
+    assert data["aileron_reduction"] > 40                            # paper: "more than 40"
+    return n
+
+
+def check_front(data: dict[str, Any]) -> int:
+    from aeroftc.constrained import failure_envelope, reconfigure_within_limits
+    from aeroftc.front import pareto_front
+
+    ac = aeroftc.airliner()
+    rec = aeroftc.reconfigure(ac, "stabilizer")
+    front = pareto_front(ac, "stabilizer")
+    laws = []
+    for s in rec.distinct_steps():
+        law = front.at_power(s.mu)
+        laws.append({"xi": s.xi, "mu": s.mu, "step_eps": s.eps, "front_eps": law.eps,
+                     "front_mu": law.mu, "front_lambda": law.lam,
+                     "front_within_limits": law.worst_case.within_limits})
+        # the theory: no law of the same power beats the front
+        assert law.eps <= s.eps * (1 + 1e-9) + 1e-12
+    within = []
+    for h in (1.0, 0.5, 0.25):
+        env = failure_envelope(ac, "stabilizer", h)
+        c = reconfigure_within_limits(ac, "stabilizer", envelope=env)
+        wc = aeroftc.worst_case_deflection(rec.selected.H, env, ac.limits_deg)
+        within.append({"healthy_fraction": h, "mu": c.mu, "eps": c.eps,
+                       "within_limits": c.within_limits,
+                       "worst_case_ratio": c.worst_case.worst_ratio, "solver": c.solver,
+                       "status": c.status, "H": c.H,
+                       "selected_law_within_limits": wc.within_limits})
+    return assert_same(data, {"front": {"eps_floor": front.eps_floor, "mu_pinv": front.mu_pinv,
+                                        "eps_zero": front.eps_zero, "laws": laws},
+                              "within_limits": within})
+
+
+def check_coverage(data: dict[str, Any]) -> int:
+    ac = aeroftc.airliner()
+    cov = aeroftc.coverage(ac, 2)
+    n = assert_same(data, cov.to_dict())
+    # independently of the batched code: every set through reconfigure() one at a time
+    for entry in data["sets"]:
+        rec = aeroftc.reconfigure(ac, entry["failed"])
+        assert entry["selected_xi"] == rec.selected.xi
+        assert entry["mu"] == pytest.approx(rec.selected.mu, rel=1e-9, abs=1e-12)
+        assert entry["eps"] == pytest.approx(rec.selected.eps, rel=1e-9, abs=1e-12)
+    return n
+
+
+def check_lateral(data: dict[str, Any]) -> int:
+    from aeroftc.methods import closed_loop_poles
+
+    loop = aeroftc.lateral_example()
+    poles = closed_loop_poles(loop)
+    ol = loop.open_loop_poles()
+    abscissa = float(np.max(poles.real))
+    return assert_same(data, {
+        "channels": ["rudder", "aileron"], "delay_s": loop.delay, "discrete": False,
+        "closed_loop_poles_real": poles.real, "closed_loop_poles_imag": poles.imag,
+        "open_loop_poles_real": ol.real, "open_loop_poles_imag": ol.imag,
+        "stable_by_poles": abscissa < 0, "spectral_abscissa": abscissa})
+
+
 CHECKERS: dict[str, Callable[[dict[str, Any]], int]] = {
     "model": check_model,
     "reconfiguration": check_reconfiguration,
+    "simulation": check_simulation,
+    "front": check_front,
+    "coverage": check_coverage,
+    "lateral": check_lateral,
 }
 
 

@@ -139,12 +139,15 @@ class ReportTable:
     columns : tuple of str
     rows : tuple of tuple
         Cells: numbers, strings, booleans or None (shown as "—").
+    show : bool
+        False for data tables (e.g. time histories) written to CSV and JSON only.
     """
 
     name: str
     caption: str
     columns: tuple[str, ...]
     rows: tuple[tuple[Cell, ...], ...]
+    show: bool = True
 
 
 @dataclass(frozen=True, eq=False)
@@ -494,12 +497,288 @@ def _reconfiguration_section(inp: DemoInput) -> Section:
         tables=tuple(tables), figures=figures, data=data, paper=paper_dict, notes=tuple(notes))
 
 
+def _simulation_section(inp: DemoInput) -> Section:
+    from . import plots
+    from .simulation import scenarios, simulate_many
+
+    ac = inp.aircraft
+    failure = parse_failures(inp.failed, ac.surfaces)
+    paper = inp.paper1_case
+    if paper:
+        spec = SIMULATION_COMMAND
+    else:  # a step on the first failed channel, at a quarter of its travel
+        k = int(np.argmin(failure.effectiveness))
+        lo, hi = ac.limits_deg
+        amp = 0.25 * (lo[k] if np.isfinite(lo[k]) and lo[k] < 0 else
+                      (hi[k] if np.isfinite(hi[k]) else 4.0))
+        spec = f"{ac.surfaces[k]}:step:{amp:g}@1"
+    runs = scenarios(spec, failures=[None, inp.failed], laws=["none", "pinv", "selected"])
+    batch = simulate_many(ac, runs, t_final=SIMULATION_T_FINAL, dt=SIMULATION_DT)
+    healthy = batch[0]
+    long_states = [s for s in ("alpha", "theta", "omega_z") if s in healthy.state_names]
+    states = long_states or list(healthy.state_names[:3])
+    shown = [s for s in ("elevator_left", "aileron_left", "spoiler_left") if s in ac.surfaces]
+    shown = shown or list(ac.surfaces[:3])
+    rows = []
+    runs_data = []
+    for r in batch:
+        dev = r.deviation_from(healthy, states)
+        worst = max(r.limit_use, key=lambda u: u.peak_ratio)
+        rows.append((r.label, r.within_limits, worst.surface, worst.peak_ratio,
+                     worst.peak_demand_deg, *[dev[s] for s in states]))
+        runs_data.append({"label": r.label, "within_limits": r.within_limits,
+                          "limit_use": [u.to_dict() for u in r.limit_use],
+                          "deviation_from_healthy": dev})
+    series_cols = ["run", "t"] + [f"{s}" for s in states] + [
+        f"{kind}_{s}" for s in shown for kind in ("demand", "deflection")]
+    series_rows = []
+    for r in batch:
+        cols = [r.state(s) for s in states]
+        for s in shown:
+            cols += [r.demand(s), r.deflection(s)]
+        for i, tt in enumerate(r.time):
+            series_rows.append((r.label, float(tt), *[float(c[i]) for c in cols]))
+    tables = [
+        ReportTable("runs", "Every run: inside the limits?, the surface closest to (or past) its "
+                    "limit (peak demand / limit), and the largest difference from the healthy "
+                    "aircraft, max|x − x_healthy| / max|x_healthy|, of each state.",
+                    ("run", "inside limits", "worst surface", "peak demand / limit",
+                     "peak demand (deg)", *[f"Δ{s} (rel.)" for s in states]), tuple(rows)),
+        ReportTable("series", "time histories of the plotted states, demands and deflections",
+                    tuple(series_cols), tuple(series_rows), show=False),
+    ]
+    data: dict[str, Any] = {
+        "command": spec, "t_final": SIMULATION_T_FINAL, "dt": SIMULATION_DT,
+        "labels": list(batch.labels), "runs": runs_data,
+        "series": {r.label: {"t": r.time, **{s: r.state(s) for s in states},
+                             **{f"demand_{s}": r.demand(s) for s in shown},
+                             **{f"deflection_{s}": r.deflection(s) for s in shown}}
+                   for r in batch},
+    }
+    paper_dict: dict[str, Any] = {}
+    notes = ["Exact zero-order-hold simulation with every surface held inside its position "
+             "limits (aeroftc.simulate_many); the demand (dashed) is what the law asks, the "
+             "deflection (solid) what the surface does."]
+    if paper:
+        pinv = next(r for r in batch if r.label.endswith("pinv"))
+        sel = next(r for r in batch if r.label.endswith("selected"))
+        ail = [s for s in ("aileron_left", "aileron_right") if s in ac.surfaces]
+        p_ratio = max(pinv.use(s).peak_ratio for s in ail)
+        reduction = (max(abs(pinv.use(s).peak_demand_deg) for s in ail)
+                     / max(abs(sel.use(s).peak_demand_deg) for s in ail))
+        dev = sel.deviation_from(healthy, states)
+        tables.insert(0, ReportTable(
+            "paper_vs_ours", "Paper 1's Fig. 2 claims beside our simulation.",
+            ("claim", "paper 1", "aeroftc", "comment"), (
+                ("pseudo-inverse law: aileron demand / limit", "about 3×", p_ratio,
+                 f"the paper does not print its command; ours is {spec}"),
+                ("aileron deflection, pseudo-inverse / selected law", "more than 40×", reduction,
+                 "peak aileron demands"),
+                ("selected law keeps every surface inside its limits", "yes", sel.within_limits,
+                 "in this manoeuvre"),
+                ("selected law vs healthy aircraft", "nearly the same; small differences in α "
+                 "and θ", "; ".join(f"{s} {dev[s]:.1%}" for s in states),
+                 "largest difference relative to the healthy response"),
+            )))
+        paper_dict = {"pseudo_inverse_aileron_over_limit": "about 3",
+                      "aileron_reduction": "more than 40",
+                      "selected_within_limits": True,
+                      "source": "paper 1, Fig. 2 and the text below Table 1"}
+        data.update({"pseudo_inverse_aileron_peak_ratio": p_ratio,
+                     "aileron_reduction": reduction})
+        notes.append("Paper 1 gives neither the command's amplitude nor its shape; the step "
+                     f"{spec} (deg, at t = 1 s) is ours. The pseudo-inverse demand scales with "
+                     "the amplitude, the reduction factor does not.")
+    fig = plots.plot_simulation_comparison(list(batch), states=tuple(states),
+                                           surfaces=tuple(shown))
+    sel_run = next((r for r in batch if r.label.endswith("selected")), None)
+    summ = "; ".join(f"{r.label}: {'inside' if r.within_limits else 'beyond'} the limits"
+                     for r in batch[2:]) if len(batch) > 2 else ""
+    if sel_run is None:
+        summ = "no reconfiguration run"
+    return Section(
+        id="simulation", title="Simulation: healthy, failed, reconfigured (paper 1, Fig. 2)",
+        summary=summ,
+        intro=("The aircraft flown through the reconfiguration law under a command on the failed "
+               "channel: healthy; failed without reconfiguration (H = I); the pseudo-inverse "
+               "law (ξ = 0); the selected approximate law. Paper 1's Fig. 2 shows the healthy, "
+               "pseudo-inverse and approximate runs."),
+        tables=tuple(tables),
+        figures=(ReportFigure("comparison", "Paper 1's Fig. 2: states (left) and surface "
+                              "deflections (right, solid actual, dashed demand, shaded beyond "
+                              "the limits) of every run.", fig),),
+        data=data, paper=paper_dict, notes=tuple(notes))
+
+
+def _coverage_section(inp: DemoInput) -> Section:
+    from . import plots
+    from .coverage import coverage
+
+    cov = coverage(inp.aircraft, COVERAGE_MAX_FAILURES)
+    summ = cov.summary()
+    rows = []
+    for k in range(1, cov.max_failures + 1):
+        rows.append((k, summ[f"{k}_sets"], summ[f"{k}_compensable"],
+                     summ[f"{k}_within_limits"]))
+    sets = tuple((e["failed"], e["rank"], e["compensable"], e["selected_xi"], e["mu"], e["eps"],
+                  e["worst_case_ratio"], e["within_limits"]) for e in cov.rows())
+    fig = plots.plot_coverage(cov, value="mu")
+    total = sum(summ[f"{k}_sets"] for k in range(1, cov.max_failures + 1))
+    comp = sum(summ[f"{k}_compensable"] for k in range(1, cov.max_failures + 1))
+    inside = sum(summ[f"{k}_within_limits"] for k in range(1, cov.max_failures + 1))
+    return Section(
+        id="coverage", title="Failure coverage: every single and double failure",
+        summary=f"{comp} of {total} failure sets compensable, {inside} inside the limits "
+                "over the whole command box",
+        intro=("Paper 1 treats one failure. Here every set of up to "
+               f"{cov.max_failures} failed surfaces is reconfigured the same way (the family of "
+               "eq. 28, the first law with μ ≤ μ_max = ‖B‖_F) and the selected law's exact "
+               "worst-case deflection over every command inside the limits is checked."),
+        tables=(ReportTable("summary", "Failure sets by number of failed surfaces.",
+                            ("failed surfaces", "sets", "compensable", "inside limits"),
+                            tuple(rows)),
+                ReportTable("sets", "Every failure set: rank of B_f, selected law, its power, "
+                            "error and worst-case need/limit.",
+                            ("failed", "rank", "compensable", "selected ξ", "μ", "ε",
+                             "need/limit", "inside limits"), sets)),
+        figures=(ReportFigure("heatmap", "Power μ of the selected law for every single "
+                              "(diagonal) and double failure; a dot marks a law inside the "
+                              "limits, a cross a set that is not compensable.", fig),),
+        data=cov.to_dict(),
+        notes=("Paper 1 prints no coverage figures; this section is beyond the paper.",
+               "need/limit = inf: over the whole command box the law asks a surface whose limit "
+               "is 0 (the spoilers, 0…55°) to move the other way. The reason for every "
+               "selection is in report.json."))
+
+
+def _front_section(inp: DemoInput) -> Section:
+    from . import plots
+    from .constrained import failure_envelope, reconfigure_within_limits
+    from .front import pareto_front
+    from .reconfiguration import worst_case_deflection
+
+    ac = inp.aircraft
+    rec = reconfigure(ac, inp.failed)
+    front = pareto_front(ac, inp.failed)
+    frows, fdata = [], []
+    for s in rec.distinct_steps():
+        law = front.at_power(s.mu)
+        frows.append((s.xi, s.mu, s.eps, law.eps, s.within_limits,
+                      None if law.worst_case is None else law.worst_case.within_limits))
+        fdata.append({"xi": s.xi, "mu": s.mu, "step_eps": s.eps, "front_eps": law.eps,
+                      "front_mu": law.mu, "front_lambda": law.lam,
+                      "front_within_limits": None if law.worst_case is None
+                      else law.worst_case.within_limits})
+    crows, cdata = [], []
+    lims = ac.limits_deg
+    for h in CONSTRAINED_ENVELOPES:
+        env = failure_envelope(ac, inp.failed, h)
+        try:
+            c = reconfigure_within_limits(ac, inp.failed, envelope=env)
+        except ValueError as exc:
+            crows.append((h, None, None, None, None, f"no law: {exc}"))
+            cdata.append({"healthy_fraction": h, "error": str(exc)})
+            continue
+        sel_wc = (None if rec.selected is None
+                  else worst_case_deflection(rec.selected.H, env, lims))
+        crows.append((h, c.mu, c.eps, c.within_limits,
+                      None if sel_wc is None else sel_wc.within_limits, f"{c.solver}, {c.status}"))
+        cdata.append({"healthy_fraction": h, "mu": c.mu, "eps": c.eps,
+                      "within_limits": c.within_limits, "worst_case_ratio": c.worst_case.worst_ratio,
+                      "solver": c.solver, "status": c.status, "H": c.H,
+                      "selected_law_within_limits": None if sel_wc is None
+                      else sel_wc.within_limits})
+    figures = []
+    plot_front = getattr(plots, "plot_front", None)
+    if plot_front is not None:
+        figures.append(ReportFigure("front", "The exact power–error front ε*(μ) with paper 1's "
+                                    "discrete laws on or above it.", plot_front(front, rec)))
+    sel = rec.selected
+    summ = (f"at the selected law's power the front's error is "
+            f"{front.at_power(sel.mu).eps:.4g} (paper's law {sel.eps:.4g})" if sel else
+            "no admissible law")
+    return Section(
+        id="front", title="Beyond paper 1: the power–error front and the law inside the limits",
+        summary=summ,
+        intro=("Paper 1's authors leave for future work continuous control of power against "
+               "error and exact admissible regions. The front ε*(μ) is the smallest error of any "
+               "law with power ≤ μ (Tikhonov filter factors on the SVD of B_f); paper 1's "
+               "truncated laws lie on or above it. The constrained optimum is the law of least "
+               "error whose surfaces stay inside their limits for every command of an envelope: "
+               "the failed channel over its whole travel, the healthy channels over the given "
+               "fraction of theirs (a convex QP)."),
+        tables=(ReportTable("front_vs_steps", "Each distinct law of paper 1's family beside the "
+                            "front's law of the same power.",
+                            ("ξ", "μ", "ε of the truncated law", "ε on the front",
+                             "truncated law inside limits", "front law inside limits"),
+                            tuple(frows)),
+                ReportTable("within_limits", "The least-error law inside the limits, by "
+                            "envelope (fraction of each healthy channel's travel commanded at "
+                            "once), and whether the paper's selected law stays inside there.",
+                            ("healthy fraction", "μ", "ε", "inside limits",
+                             "selected law inside limits", "solver"), tuple(crows))),
+        figures=tuple(figures),
+        data={"front": {"eps_floor": front.eps_floor, "mu_pinv": front.mu_pinv,
+                        "eps_zero": front.eps_zero, "laws": fdata},
+              "within_limits": cdata},
+        notes=("Beyond the paper: paper 1 prints no front and no constrained law.",))
+
+
+def _lateral_section(inp: DemoInput) -> Section:
+    from . import methods
+
+    loop = inp.loop
+    poles = methods.closed_loop_poles(loop)  # type: ignore[arg-type]
+    ol = loop.open_loop_poles()  # type: ignore[attr-defined]
+    disc = bool(loop.is_discrete)  # type: ignore[attr-defined]
+    margin = float(np.max(np.abs(poles))) if disc else float(np.max(poles.real))
+    stable = margin < 1 if disc else margin < 0
+    rows: list[tuple[Cell, ...]] = [("closed-loop poles (state space, Padé delays)",
+                                     stable, margin)]
+    data: dict[str, Any] = {
+        "channels": list(loop.channel_names), "delay_s": loop.delay,  # type: ignore[attr-defined]
+        "discrete": disc, "closed_loop_poles_real": poles.real,
+        "closed_loop_poles_imag": poles.imag, "open_loop_poles_real": ol.real,
+        "open_loop_poles_imag": ol.imag, "stable_by_poles": stable,
+        "spectral_abscissa": margin,
+    }
+    crit = "largest |z|" if disc else "largest Re s"
+    return Section(
+        id="lateral", title="Lateral loop stability (paper 2)",
+        summary=f"{'stable' if stable else 'unstable'}: {crit} = {margin:.4g}",
+        intro=("Paper 2's lateral loop: outputs β, ω_y, ω_x, γ, inputs rudder and aileron, the "
+               "roll-rate and sideslip integral laws with a computing delay. Negative feedback, "
+               "L = K P broken at the plant inputs, closed loop stable iff det(I + L) has the "
+               "right Nyquist count; paper 2 writes W^u = −L and the boundary det(E − W^u) = 0."),
+        tables=(ReportTable("verdicts", "Stability of the closed loop by every method.",
+                            ("method", "stable", crit), tuple(rows)),),
+        data=data,
+        notes=("Paper 2 prints no plant numbers or gains: the plant is paper 1's lateral block "
+               "and the gains are ours (aeroftc.lateral_example); its claim is that every "
+               "method gives the same boundary.",))
+
+
+#: The paper-1 Fig. 2 manoeuvre of the demo (the paper prints no amplitude; see the section).
+SIMULATION_COMMAND = "stabilizer:step:-7.5@1"
+SIMULATION_T_FINAL = 20.0
+SIMULATION_DT = 0.02
+COVERAGE_MAX_FAILURES = 2
+CONSTRAINED_ENVELOPES = (1.0, 0.5, 0.25)
+
+
 #: The sections of the report, in order.  A capability joins the report with one builder
 #: function above and one line here.
 SECTIONS: tuple[SectionSpec, ...] = (
     SectionSpec("model", "The aircraft", _model_section),
     SectionSpec("reconfiguration", "Reconfiguration after the failure (paper 1)",
                 _reconfiguration_section),
+    SectionSpec("simulation", "Simulation: healthy, failed, reconfigured (paper 1, Fig. 2)",
+                _simulation_section),
+    SectionSpec("front", "Beyond paper 1: the power–error front and the law inside the limits",
+                _front_section),
+    SectionSpec("coverage", "Failure coverage: every single and double failure",
+                _coverage_section),
+    SectionSpec("lateral", "Lateral loop stability (paper 2)", _lateral_section, needs_loop=True),
 )
 
 
@@ -676,14 +955,14 @@ def _figure_bytes(fig: Figure, fmt: str) -> bytes:
 
 _CSS = """
 body{font-family:system-ui,-apple-system,"Segoe UI",Roboto,"DejaVu Sans",sans-serif;
- max-width:1060px;margin:2em auto;padding:0 1.2em;color:#1b1f24;line-height:1.5}
+ max-width:1180px;margin:2em auto;padding:0 1.2em;color:#1b1f24;line-height:1.5}
 h1{font-size:1.7em;margin-bottom:.2em}h2{margin-top:2.2em;border-bottom:2px solid #d0d7de;
  padding-bottom:.2em}h3{font-size:1.05em;margin:1.4em 0 .4em}
 .meta{color:#57606a;font-size:.92em}nav ol{columns:2;font-size:.95em}
 table{border-collapse:collapse;margin:.6em 0 1.2em;font-size:.88em;display:block;
  overflow-x:auto;max-width:100%}
-th,td{border:1px solid #d0d7de;padding:.25em .55em;text-align:right;white-space:nowrap}
-th{background:#f0f3f6;text-align:center}td:first-child,th:first-child{text-align:left}
+th,td{border:1px solid #d0d7de;padding:.22em .5em;text-align:right;white-space:nowrap}
+th{background:#f0f3f6;text-align:center;white-space:normal;min-width:4em}td:first-child,th:first-child{text-align:left}
 td.text{text-align:left;white-space:normal;min-width:14em}tr:nth-child(even) td{background:#fafbfc}
 td.paper,th.paper{background:#fff8e6 !important}
 caption{caption-side:top;text-align:left;color:#424a53;padding:.3em 0;max-width:60em;
@@ -754,7 +1033,13 @@ def render_html(report: Report, figures_png: Mapping[str, bytes]) -> str:
         if s.summary:
             parts.append(f"<p><b>Result:</b> {html.escape(s.summary)}</p>")
         for t in s.tables:
-            parts.append(_table_html(s.id, t))
+            if t.show:
+                parts.append(_table_html(s.id, t))
+        hidden = [t for t in s.tables if not t.show]
+        if hidden:
+            parts.append('<p class="files">Data behind the figures: ' + ", ".join(
+                f'<a href="data/{s.id}_{t.name}.csv">{html.escape(t.caption)}</a>'
+                for t in hidden) + " (CSV; also in report.json).</p>")
         for f in s.figures:
             key = f"{s.id}_{f.name}"
             b64 = base64.b64encode(figures_png[key]).decode("ascii")
