@@ -216,17 +216,31 @@ def check_coverage(data: dict[str, Any]) -> int:
 
 
 def check_lateral(data: dict[str, Any]) -> int:
-    from aeroftc.methods import closed_loop_poles
+    from aeroftc import methods
 
     loop = aeroftc.lateral_example()
-    poles = closed_loop_poles(loop)
+    poles = methods.closed_loop_poles(loop)
     ol = loop.open_loop_poles()
     abscissa = float(np.max(poles.real))
-    return assert_same(data, {
+    verdicts = {m: methods.is_stable(loop, m) for m in methods.METHODS}
+    n = assert_same(data, {
         "channels": ["rudder", "aileron"], "delay_s": loop.delay, "discrete": False,
         "closed_loop_poles_real": poles.real, "closed_loop_poles_imag": poles.imag,
         "open_loop_poles_real": ol.real, "open_loop_poles_imag": ol.imag,
-        "stable_by_poles": abscissa < 0, "spectral_abscissa": abscissa})
+        "stable_by_poles": verdicts["poles"], "spectral_abscissa": abscissa,
+        "return_difference": methods.return_difference(loop).to_dict(),
+        "loop_margins": methods.loop_margins(loop).to_dict(),
+        "characteristic_loci": methods.characteristic_loci(loop).to_dict(),
+        "output_cut": methods.output_cut(loop).to_dict(),
+        "methods_agree": len(set(verdicts.values())) == 1})
+    # the ground truth independently: python-control's feedback of the same Padé open loop
+    import control
+
+    L = loop.state_space(pade_order=aeroftc.loop.DEFAULT_PADE_ORDER)
+    cl = control.feedback(control.ss(L.A, L.B, L.C, L.D), np.eye(2))
+    assert float(np.max(cl.poles().real)) == pytest.approx(data["spectral_abscissa"], rel=1e-6)
+    assert data["stable_by_poles"] is True and data["methods_agree"] is True
+    return n
 
 
 CHECKERS: dict[str, Callable[[dict[str, Any]], int]] = {

@@ -669,7 +669,7 @@ def _front_section(inp: DemoInput) -> Section:
                       "front_mu": law.mu, "front_lambda": law.lam,
                       "front_within_limits": None if law.worst_case is None
                       else law.worst_case.within_limits})
-    crows, cdata = [], []
+    crows, cdata, claws = [], [], []
     lims = ac.limits_deg
     for h in CONSTRAINED_ENVELOPES:
         env = failure_envelope(ac, inp.failed, h)
@@ -678,7 +678,9 @@ def _front_section(inp: DemoInput) -> Section:
         except ValueError as exc:
             crows.append((h, None, None, None, None, f"no law: {exc}"))
             cdata.append({"healthy_fraction": h, "error": str(exc)})
+            claws.append(None)
             continue
+        claws.append(c)
         sel_wc = (None if rec.selected is None
                   else worst_case_deflection(rec.selected.H, env, lims))
         crows.append((h, c.mu, c.eps, c.within_limits,
@@ -688,11 +690,11 @@ def _front_section(inp: DemoInput) -> Section:
                       "solver": c.solver, "status": c.status, "H": c.H,
                       "selected_law_within_limits": None if sel_wc is None
                       else sel_wc.within_limits})
-    figures = []
-    plot_front = getattr(plots, "plot_front", None)
-    if plot_front is not None:
-        figures.append(ReportFigure("front", "The exact power–error front ε*(μ) with paper 1's "
-                                    "discrete laws on or above it.", plot_front(front, rec)))
+    extra = [(f"inside limits, healthy × {d['healthy_fraction']:g}", law)
+             for d, law in zip(cdata, claws, strict=True) if law is not None]
+    figures = [ReportFigure("front", "The exact power–error front ε*(μ) with paper 1's discrete "
+                            "laws on or above it, and the least-error laws inside the limits.",
+                            plots.plot_front(front, rec, laws=extra))]
     sel = rec.selected
     summ = (f"at the selected law's power the front's error is "
             f"{front.at_power(sel.mu).eps:.4g} (paper's law {sel.eps:.4g})" if sel else
@@ -728,34 +730,72 @@ def _lateral_section(inp: DemoInput) -> Section:
     from . import methods
 
     loop = inp.loop
+    disc = bool(loop.is_discrete)  # type: ignore[attr-defined]
     poles = methods.closed_loop_poles(loop)  # type: ignore[arg-type]
     ol = loop.open_loop_poles()  # type: ignore[attr-defined]
-    disc = bool(loop.is_discrete)  # type: ignore[attr-defined]
-    margin = float(np.max(np.abs(poles))) if disc else float(np.max(poles.real))
-    stable = margin < 1 if disc else margin < 0
-    rows: list[tuple[Cell, ...]] = [("closed-loop poles (state space, Padé delays)",
-                                     stable, margin)]
+    abscissa = float(np.max(np.abs(poles))) if disc else float(np.max(poles.real))
+    by_poles = methods.is_stable(loop, "poles")  # type: ignore[arg-type]
+    rd = methods.return_difference(loop)  # type: ignore[arg-type]
+    lm = methods.loop_margins(loop)  # type: ignore[arg-type]
+    cl = methods.characteristic_loci(loop)  # type: ignore[arg-type]
+    oc = methods.output_cut(loop)  # type: ignore[arg-type]
+    crit = "largest |z|" if disc else "largest Re s"
+    names = list(loop.channel_names)  # type: ignore[attr-defined]
+    verdicts: list[tuple[Cell, ...]] = [
+        ("closed-loop poles (ground truth, Padé delays)", by_poles, f"{crit} = {abscissa:.4g}"),
+        ("return difference det(I + L) (paper 2, eqs. 3–6)", rd.stable,
+         f"{rd.open_loop_unstable} unstable open-loop poles, {rd.encirclements} encirclements, "
+         f"min |det(I + L)| = {rd.min_distance:.3g}"),
+        ("one loop at a time, others closed (eqs. 7, 9–12)", lm.stable,
+         "; ".join(f"{c.name}: closed-loop unstable {c.closed_loop_unstable}" for c in lm)),
+        ("characteristic loci λ_i(L) (eq. 13)", cl.stable,
+         f"locus {names[cl.deciding] if cl.deciding < len(names) else cl.deciding} decides; "
+         f"a common gain × {cl.deciding_gain:.4g} puts it through −1"),
+        ("cut at the plant outputs, P K (W^y = W D)", oc.stable,
+         f"{oc.extra_zeros} extra zero eigenvalues (|λ| ≤ {oc.extra_max:.1e}); same verdict"),
+    ]
+    mrows = tuple((c.name, c.gain_margin, c.lower_gain_margin, c.phase_margin,
+                   c.delay_margin, c.stability_margin) for c in lm)
+    agree = len({by_poles, rd.stable, lm.stable, cl.stable, oc.stable}) == 1
     data: dict[str, Any] = {
-        "channels": list(loop.channel_names), "delay_s": loop.delay,  # type: ignore[attr-defined]
+        "channels": names, "delay_s": loop.delay,  # type: ignore[attr-defined]
         "discrete": disc, "closed_loop_poles_real": poles.real,
         "closed_loop_poles_imag": poles.imag, "open_loop_poles_real": ol.real,
-        "open_loop_poles_imag": ol.imag, "stable_by_poles": stable,
-        "spectral_abscissa": margin,
+        "open_loop_poles_imag": ol.imag, "stable_by_poles": by_poles,
+        "spectral_abscissa": abscissa,
+        "return_difference": rd.to_dict(), "loop_margins": lm.to_dict(),
+        "characteristic_loci": cl.to_dict(), "output_cut": oc.to_dict(),
+        "methods_agree": agree,
     }
-    crit = "largest |z|" if disc else "largest Re s"
+    gm_min = min(c.gain_margin for c in lm)
+    notes = [
+        "Paper 2 prints no plant numbers or gains: the plant is paper 1's lateral block and the "
+        "gains, actuator lags and delay are ours (aeroftc.lateral_example); its claim is that "
+        "every method gives the same boundary — here every method gives the same verdict"
+        + ("." if agree else ": NOT — see report.json."),
+        f"One loop at a time the smallest gain margin is ×{gm_min:.4g}; the characteristic loci "
+        f"put a common gain on both channels: ×{cl.deciding_gain:.4g}. Single-loop margins "
+        "answer a different question than the multi-loop boundary in the gain plane (paper 2's "
+        "conclusion, Fig. 3).",
+    ]
     return Section(
-        id="lateral", title="Lateral loop stability (paper 2)",
-        summary=f"{'stable' if stable else 'unstable'}: {crit} = {margin:.4g}",
-        intro=("Paper 2's lateral loop: outputs β, ω_y, ω_x, γ, inputs rudder and aileron, the "
-               "roll-rate and sideslip integral laws with a computing delay. Negative feedback, "
-               "L = K P broken at the plant inputs, closed loop stable iff det(I + L) has the "
-               "right Nyquist count; paper 2 writes W^u = −L and the boundary det(E − W^u) = 0."),
-        tables=(ReportTable("verdicts", "Stability of the closed loop by every method.",
-                            ("method", "stable", crit), tuple(rows)),),
-        data=data,
-        notes=("Paper 2 prints no plant numbers or gains: the plant is paper 1's lateral block "
-               "and the gains are ours (aeroftc.lateral_example); its claim is that every "
-               "method gives the same boundary.",))
+        id="lateral", title="Lateral loop stability by every method (paper 2)",
+        summary=(f"{'stable' if by_poles else 'unstable'} by all "
+                 f"{len(verdicts)} methods" if agree else "the methods disagree"),
+        intro=("Paper 2's lateral loop: outputs β, ω_y, ω_x, γ; inputs rudder and aileron; the "
+               "sideslip and roll-rate integral laws with a computing delay. aeroftc writes the "
+               "loop in negative feedback, L = K P broken at the plant inputs, closed loop stable "
+               "iff det(I + L) has the right Nyquist count; paper 2 writes W^u = −L and the "
+               "boundary det(E − W^u) = 0. Each method of paper 2, section 1, and the closed-loop "
+               "poles as the ground truth."),
+        tables=(ReportTable("verdicts", "The closed loop's stability by every method.",
+                            ("method", "stable", "evidence"), tuple(verdicts)),
+                ReportTable("loop_margins", "Classical margins of each loop broken alone, the "
+                            "other closed (paper 2, method 2).",
+                            ("channel", "gain margin ×", "lower gain margin ×",
+                             "phase margin (deg)", "delay margin (s)", "min |1 + l_i|"),
+                            mrows)),
+        data=data, notes=tuple(notes))
 
 
 #: The paper-1 Fig. 2 manoeuvre of the demo (the paper prints no amplitude; see the section).
@@ -778,7 +818,8 @@ SECTIONS: tuple[SectionSpec, ...] = (
                 _front_section),
     SectionSpec("coverage", "Failure coverage: every single and double failure",
                 _coverage_section),
-    SectionSpec("lateral", "Lateral loop stability (paper 2)", _lateral_section, needs_loop=True),
+    SectionSpec("lateral", "Lateral loop stability by every method (paper 2)", _lateral_section,
+                needs_loop=True),
 )
 
 
