@@ -48,9 +48,14 @@ from .lti import StateSpaceData, frequency_response
 from .loop import Loop, lateral_example, load_loop, save_loop
 from .methods import closed_loop_poles
 
+from .report import Report, build_report, write_report
+
 __version__ = "0.1.0"
 
 __all__ = [
+    "Report",
+    "build_report",
+    "write_report",
     "ALLOCATION_METHODS",
     "Allocation",
     "ConstrainedReconfiguration",
