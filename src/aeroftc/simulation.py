@@ -77,6 +77,9 @@ __all__ = [
 #: Default step (s): 100 Hz, a usual flight-control computer rate.
 DEFAULT_DT = 0.01
 
+#: A rate clip smaller than this (relative, deg) is rounding, not a rate limit reached.
+_RATE_TOL = 1e-9
+
 _KINDS = ("step", "pulse", "doublet", "ramp", "sine", "table")
 
 SPEC_HELP = """\
@@ -1125,7 +1128,6 @@ def _run_group(model: Aircraft, plant: _Plant, cases: list[_Case], dt: float,
     # per-step clip of the rate: R dt for ideal actuators, R tau for lagged ones
     step_room = None if rate is None else np.where(lag, rate * tau, rate * dt)
     nz = m + nl
-    Phi_T, Gam_T = plant.Phi.T, plant.Gam.T
     pilot = np.stack([c.pilot for c in cases])                  # (S, N, n)
     Z = np.zeros((S, N, nz))
     Z[:, 0, :m] = np.stack([c.x0 for c in cases])
@@ -1147,58 +1149,79 @@ def _run_group(model: Aircraft, plant: _Plant, cases: list[_Case], dt: float,
                 ref = prev.copy()
                 ref[:, lag] = dl
                 w = np.clip(W[:, k], ref - step_room, ref + step_room)
-                rate_hit[:, k] = w != W[:, k]
+                rate_hit[:, k] = np.abs(w - W[:, k]) > _RATE_TOL * (1.0 + np.abs(w))
                 W[:, k] = w
                 prev = w
                 dl = plant.decay * dl + (1.0 - plant.decay) * w[:, lag]
         _propagate(plant.Phi, plant.Gam, Z, W)
     else:
-        # feedback (padded to a common controller order across the batch)
-        q = max((len(c.law.measure) for c in cases if c.law is not None), default=0)
-        r = max((len(c.law.channels) for c in cases if c.law is not None), default=0)
+        # feedback (padded to a common controller order across the batch).  The loop
+        # state is v = [z (nz), w_prev (n), xc (nc)]; the measurement, the feedback and
+        # the controller update are all linear in v:  [u_fb_neg; xc_next] = G v.
         nc = max((c.law.n_states for c in cases if c.law is not None), default=0)
-        Ac, Bc = np.zeros((S, nc, nc)), np.zeros((S, nc, q))
-        Cc, Dc = np.zeros((S, r, nc)), np.zeros((S, r, q))
-        Mx, Md, E = np.zeros((S, q, m)), np.zeros((S, q, n)), np.zeros((S, n, r))
+        nv = nz + n + nc
+        # actual deflections at t_k from v: lagged = actuator state, ideal = last held input
+        Sd = np.zeros((n, nv))
+        li, ii = np.flatnonzero(lag), np.flatnonzero(~lag)
+        Sd[li, m + np.arange(nl)] = 1.0
+        Sd[ii, nz + ii] = 1.0
+        G = np.zeros((S, n + nc, nv))
         for s, c in enumerate(cases):
             if c.law is None:
                 continue
             a, b, cc, d = c.law.discrete(dt)
-            k1, qq, rr = a.shape[0], b.shape[1], cc.shape[0]
-            Ac[s, :k1, :k1], Bc[s, :k1, :qq], Cc[s, :rr, :k1], Dc[s, :rr, :qq] = a, b, cc, d
+            k1 = a.shape[0]
             mx, md, e = _measure_maps(model, c.law)
-            Mx[s, :qq], Md[s, :qq], E[s, :, :rr] = mx, md, e
-        xc = np.zeros((S, nc))
-        z = Z[:, 0].copy()
-        prev = np.zeros((S, n))
-        ein = np.einsum
+            My = np.zeros((mx.shape[0], nv))                  # y = My v
+            My[:, :m] = mx
+            My += md @ Sd
+            Xc = np.zeros((k1, nv))                           # xc = Xc v
+            Xc[:, nz + n:nz + n + k1] = np.eye(k1)
+            G[s, :n] = e @ (cc @ Xc + d @ My)                 # u_fb = -G[:n] v
+            G[s, n:n + k1] = a @ Xc + b @ My                  # xc_next = G[n:] v
+        ref_idx = np.where(lag, m + np.cumsum(lag) - 1, nz + np.arange(n))
+        # v_{k+1} = A1 v_k + B1 w_k ; demand d_k = H (u_k - G_fb v_k) (or the allocator's)
+        A1 = np.zeros((S, nv, nv))
+        A1[:, :nz, :nz] = plant.Phi
+        A1[:, nz + n:, :] = G[:, n:]
+        B1 = np.zeros((nv, n))
+        B1[:nz] = plant.Gam
+        B1[nz:nz + n] = np.eye(n)
+        Gf = G[:, :n]                                         # u_fb = -Gf v
+        Hp = np.einsum("sij,skj->ski", Hs, pilot)             # H u_pilot, all steps
+        Gd = np.matmul(Hs, Gf)                                # H Gf
+        V = np.zeros((S, N, nv))
+        v = np.zeros((S, nv))
+        v[:, :nz] = Z[:, 0]
+        mx, mn = np.maximum, np.minimum
+        one = S == 1
         for k in range(N):
-            x = z[:, :m]
-            dact = prev.copy()
-            dact[:, lag] = z[:, m:]
-            y = ein("sqm,sm->sq", Mx, x) + ein("sqn,sn->sq", Md, dact)
-            ufb = -ein("snr,sr->sn", E, ein("src,sc->sr", Cc, xc) + ein("srq,sq->sr", Dc, y))
-            u = pilot[:, k] + ufb
+            V[:, k] = v
             if use_alloc:
+                u = pilot[:, k] - np.matmul(Gf, v[:, :, None])[:, :, 0]
                 d = np.empty((S, n))
                 for s, c in enumerate(cases):
                     d[s] = _allocate(c, u[s], n) if c.allocator is not None else Hs[s] @ u[s]
+                demand[:, k] = d
+            elif one:
+                d = Hp[0, k] - Gd[0] @ v[0]
             else:
-                d = ein("sij,sj->si", Hs, u)
-            w = np.clip(d, lo, hi)
+                d = Hp[:, k] - np.matmul(Gd, v[:, :, None])[:, :, 0]
+            w = mn(mx(d, lo), hi)
             if step_room is not None:
-                ref = prev.copy()
-                ref[:, lag] = z[:, m:]
-                w2 = np.clip(w, ref - step_room, ref + step_room)
-                rate_hit[:, k] = w2 != w
+                ref = v[..., ref_idx]
+                w2 = mn(mx(w, ref - step_room), ref + step_room)
+                rate_hit[:, k] = np.abs(w2 - w) > _RATE_TOL * (1.0 + np.abs(w))
                 w = w2
-            fb[:, k], demand[:, k], W[:, k] = ufb, d, w
-            if nc:
-                xc = ein("sij,sj->si", Ac, xc) + ein("siq,sq->si", Bc, y)
-            prev = w
-            if k + 1 < N:
-                z = z @ Phi_T + w @ Gam_T
-                Z[:, k + 1] = z
+            W[:, k] = w
+            if one:
+                v = (A1[0] @ v[0] + B1 @ np.ravel(w))[None]
+            else:
+                v = np.matmul(A1, v[:, :, None])[:, :, 0] + w @ B1.T
+        Z[:] = V[:, :, :nz]
+        fb[:] = -np.einsum("sij,skj->ski", Gf, V)
+        if not use_alloc:
+            demand[:] = Hp - np.einsum("sij,skj->ski", Gd, V)
     out = []
     for s in range(S):
         defl = W[s].copy()
