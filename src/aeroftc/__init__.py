@@ -47,6 +47,7 @@ from .simulation import (
 from .lti import StateSpaceData, frequency_response
 from .loop import Loop, lateral_example, load_loop, save_loop
 from .methods import closed_loop_poles
+from .regions import BoundaryCurve, MethodDomain, StabilityRegion, stability_region
 
 from .report import Report, build_report, write_report
 
@@ -76,6 +77,10 @@ __all__ = [
     "scenarios",
     "simulate",
     "simulate_many",
+    "BoundaryCurve",
+    "MethodDomain",
+    "StabilityRegion",
+    "stability_region",
     "Loop",
     "StateSpaceData",
     "closed_loop_poles",

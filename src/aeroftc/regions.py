@@ -1,0 +1,1289 @@
+"""Stability domains in the plane of two channel gains (paper 2, Fig. 3).
+
+Paper 2 (Bazhenov, Kozyaichev, Korolev) draws the stability domain of the
+lateral loop in the plane of two overall channel gains ``(R_rudder,
+R_aileron)`` and shows that every frequency method gives the same domain.
+:func:`stability_region` computes that domain for any :class:`~aeroftc.Loop`:
+
+* **exactly, by D-decomposition.**  The gains multiply the controller outputs
+  (plant inputs) of two channels, ``L(k) = diag(k) K P``.  A closed-loop pole
+  sits on the stability boundary at ``s = jω`` iff
+  ``det(I + diag(k) L(jω)) = 0`` (paper 2, eq. 3 with ``W^u = −L``).  The
+  determinant is affine in each row of ``I + diag(k) L``, so for the two
+  scaled channels it is *bilinear*,
+
+  ``a(ω) + b(ω) k₁ + c(ω) k₂ + d(ω) k₁ k₂ = 0``,
+
+  with ``a, b, c, d`` the determinants of ``I + L`` whose rows ``i₁, i₂`` are
+  replaced by the unit rows (``a``), by the rows of ``L`` (``b``: row ``i₁``;
+  ``c``: row ``i₂``; ``d``: both).  The real and imaginary parts are two real
+  equations; eliminating ``k₂`` leaves the quadratic
+  ``Im(b d̄) k₁² + (Im(a d̄) + Im(b c̄)) k₁ + Im(a c̄) = 0`` and then
+  ``k₂ = −(a + b k₁)/(c + d k₁)``.  The real-root boundary ``s = 0`` (``z = 1``;
+  and ``z = −1`` for a discrete loop) is the conic
+  ``a₀ + b₀k₁ + c₀k₂ + d₀k₁k₂ = 0`` with real coefficients taken from the
+  block determinant ``det [[sI − A, B], [−diag(k) C, I + diag(k) D]]`` of the
+  loop's state space, which stays finite when the loop has integrators (and
+  is exact with delays, because a Padé approximant equals ``e^{−sτ}`` at
+  ``s = 0``).  The boundary at ``ω → ∞`` of a continuous loop is the conic of
+  ``det(I + diag(k) D) = 0`` (a feedthrough makes the loop ill-posed there and
+  poles pass through infinity).  The frequency grid is refined wherever the
+  curves move faster than half a grid cell between samples.
+* **the mask comes from the boundary**: the grid's nodes are joined wherever
+  no boundary curve cuts the edge between them; each connected set of nodes
+  is classified with **one** stability test (closed-loop poles at its node
+  farthest from the boundary).
+* **by each of paper 2's methods**, independently: the loop broken at either
+  channel with the other closed (eq. 7: the gain at which the broken-loop
+  Nyquist plot passes through −1, and the two-step Nyquist count), the return
+  difference ``det(I + L)`` (eq. 6, generalised Nyquist count), the
+  characteristic loci (eq. 13, the eigenvalues of ``L`` counted round −1),
+  and closed-loop poles at every grid point (brute force).
+
+Scaling at the plant *outputs* (sensors) instead: build the loop with plant
+and controller exchanged, ``Loop(controller, plant)``; its channels are then
+the plant outputs and its ``L`` is ``P K`` (the output cut; delays then sit at
+the sensors).
+
+Examples
+--------
+A 2-channel loop whose gain margins, taken one loop at a time, are ten, but
+which a simultaneous increase of both gains by 2.07 destabilises (see
+``docs/regions.md``): ``L(s) = L₀/(s + 1)`` with ``L₀ = [[1, 1.1], [2, 1]]``.
+
+>>> import numpy as np, control, aeroftc
+>>> plant = control.ss(-np.eye(2), [[1.0, 1.1], [2.0, 1.0]], np.eye(2), np.zeros((2, 2)))
+>>> loop = aeroftc.Loop(plant, np.eye(2))
+>>> reg = aeroftc.stability_region(loop, k1=(0, 12), k2=(0, 12), n=49, methods=())
+>>> bool(reg.is_stable(1.0, 9.0)), bool(reg.is_stable(9.0, 1.0)), bool(reg.is_stable(2.2, 2.2))
+(True, True, False)
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+import scipy.ndimage
+import scipy.sparse
+import scipy.sparse.csgraph
+import scipy.spatial
+
+from .errors import LoopError
+
+__all__ = [
+    "BoundaryCurve",
+    "MethodDomain",
+    "StabilityRegion",
+    "METHODS",
+    "bilinear_coefficients",
+    "stability_region",
+]
+
+#: The methods :func:`stability_region` can run besides the exact D-decomposition.
+METHODS = ("loop_at_a_time", "return_difference", "characteristic_loci", "poles")
+
+_N_OMEGA = 1500        # initial frequency samples (log-spaced)
+_MAX_PASSES = 48       # refinement passes (each halves flagged intervals)
+_MAX_OMEGA = 400_000   # cap on the refined frequency grid
+_SEG_REFINE = 0.5      # refine while a boundary segment is longer than this (cells)
+_SEG_JUMP = 1.0        # after refinement, longer segments are jumps through infinity
+
+
+# ---------------------------------------------------------------------------
+# result objects
+
+
+@dataclass(frozen=True)
+class BoundaryCurve:
+    """One piece of the stability boundary: points ``(k1, k2)`` and the crossing frequency.
+
+    Attributes
+    ----------
+    k1, k2 : ndarray
+        Gains along the curve.
+    omega : ndarray
+        Frequency (rad/s) of the closed-loop pole that sits on the stability
+        boundary at each point: ``0`` for the real-root curve (``s = 0`` or
+        ``z = 1``), ``π/T₀`` for ``z = −1``, ``inf`` for the curve at infinity.
+    kind : str
+        ``"complex"`` (a pair ``±jω``), ``"real"`` (``s = 0`` / ``z = 1``),
+        ``"nyquist"`` (``z = −1``, discrete loops) or ``"infinity"``
+        (``det(I + diag(k) D) = 0``, continuous loops with feedthrough).
+    """
+
+    k1: np.ndarray
+    k2: np.ndarray
+    omega: np.ndarray
+    kind: str
+
+    def to_dict(self) -> dict[str, Any]:
+        """Plain-Python form for JSON."""
+        return {"kind": self.kind, "k1": self.k1.tolist(), "k2": self.k2.tolist(),
+                "omega": self.omega.tolist()}
+
+
+@dataclass(frozen=True)
+class MethodDomain:
+    """The stability domain one method found on the grid, and its boundary points.
+
+    Attributes
+    ----------
+    method : str
+        ``"loop_at_a_time[<channel>]"`` (loop broken at that channel, the other
+        closed), ``"return_difference"``, ``"characteristic_loci"`` or ``"poles"``.
+    stable : ndarray of bool, shape (len(k1), len(k2))
+        The method's verdict at every grid point.
+    k1, k2, omega : ndarray
+        Boundary points the method found.  For ``loop_at_a_time`` these are the
+        gains at which the broken loop's Nyquist plot passes through −1 (one
+        point per crossing per grid line of the other gain, with the crossing
+        frequency); for the others, the grid edges where the verdict changes
+        (``omega`` is nan), placed for ``poles`` by interpolating the spectral
+        abscissa, else at the edge midpoint.
+    seconds : float
+        Compute time.
+    note : str
+        How the method was evaluated.
+    """
+
+    method: str
+    stable: np.ndarray
+    k1: np.ndarray
+    k2: np.ndarray
+    omega: np.ndarray
+    seconds: float
+    note: str = ""
+
+
+@dataclass(frozen=True)
+class StabilityRegion:
+    """The stability domain in the plane of two channel gains.
+
+    Attributes
+    ----------
+    k1, k2 : ndarray
+        The 1-D grids of the gains of ``channels[0]`` (x axis) and ``channels[1]``.
+    stable : ndarray of bool, shape (len(k1), len(k2))
+        ``stable[i, j]`` for the gains ``(k1[i], k2[j])`` (exact D-decomposition).
+    boundary : tuple of BoundaryCurve
+        Every curve where a closed-loop pole crosses the stability boundary
+        (clipped to the rectangle enlarged by two cells).
+    channels : tuple of int
+        The scaled channels; ``channel_names`` their names.
+    labels : ndarray of int
+        Connected set (region) of every grid node; ``region_points`` the node
+        tested for each region and ``region_stable`` the verdict.
+    omega : ndarray
+        The refined frequency grid of the D-decomposition (rad/s).
+    methods : dict
+        ``{name: MethodDomain}`` for every method that was run.
+    discrete : bool
+        True for a discrete-time loop.
+    seconds : float
+        Time of the D-decomposition (without the other methods).
+    unresolved : int
+        Boundary segments that stayed longer than one cell after refinement
+        and were dropped as jumps through infinity (0 in every case we know).
+    """
+
+    k1: np.ndarray
+    k2: np.ndarray
+    stable: np.ndarray
+    boundary: tuple[BoundaryCurve, ...]
+    channels: tuple[int, int]
+    channel_names: tuple[str, str]
+    labels: np.ndarray
+    region_points: np.ndarray
+    region_stable: np.ndarray
+    omega: np.ndarray
+    methods: dict[str, MethodDomain] = field(default_factory=dict)
+    discrete: bool = False
+    seconds: float = 0.0
+    unresolved: int = 0
+    _points: np.ndarray = field(default_factory=lambda: np.zeros((0, 2)), repr=False)
+
+    @property
+    def n_regions(self) -> int:
+        """Number of connected sets the boundary cuts the grid into."""
+        return int(self.region_stable.size)
+
+    def boundary_distance(self) -> np.ndarray:
+        """Distance (in grid cells) of every grid node from the boundary (inf if none)."""
+        n1, n2 = self.k1.size, self.k2.size
+        if self._points.shape[0] == 0:
+            return np.full((n1, n2), np.inf)
+        tree = scipy.spatial.cKDTree(self._points)
+        uu, vv = np.meshgrid(np.arange(n1, dtype=float), np.arange(n2, dtype=float),
+                             indexing="ij")
+        dist, _ = tree.query(np.column_stack([uu.ravel(), vv.ravel()]))
+        # boundary points are at most _SEG_REFINE/2 cells apart along every curve
+        return np.maximum(dist.reshape(n1, n2) - 0.25 * _SEG_REFINE, 0.0)
+
+    def near_boundary(self, cells: float = 1.0) -> np.ndarray:
+        """Grid nodes within ``cells`` grid cells of the boundary (bool, like ``stable``)."""
+        return self.boundary_distance() <= cells
+
+    def is_stable(self, k1: float, k2: float) -> bool:
+        """Stability at the grid node nearest to ``(k1, k2)``."""
+        i = int(np.argmin(np.abs(self.k1 - k1)))
+        j = int(np.argmin(np.abs(self.k2 - k2)))
+        return bool(self.stable[i, j])
+
+    def disagreement(self, method: str, cells: float = 1.0) -> int:
+        """Grid nodes farther than ``cells`` from the boundary where ``method`` disagrees."""
+        dom = self.methods[method]
+        far = ~self.near_boundary(cells)
+        return int(np.count_nonzero((dom.stable != self.stable) & far))
+
+    def to_dict(self) -> dict[str, Any]:
+        """Plain-Python form for JSON (masks as lists of 0/1 rows)."""
+        return {
+            "channels": list(self.channel_names),
+            "k1": self.k1.tolist(), "k2": self.k2.tolist(),
+            "stable": self.stable.astype(int).tolist(),
+            "stable_fraction": float(self.stable.mean()),
+            "n_regions": self.n_regions,
+            "discrete": self.discrete,
+            "seconds": self.seconds,
+            "n_omega": int(self.omega.size),
+            "boundary": [c.to_dict() for c in self.boundary],
+            "methods": {name: {"stable": d.stable.astype(int).tolist(),
+                               "disagreements_beyond_one_cell": self.disagreement(name),
+                               "seconds": d.seconds, "note": d.note}
+                        for name, d in self.methods.items()},
+        }
+
+
+# ---------------------------------------------------------------------------
+# the bilinear form
+
+
+def bilinear_coefficients(L: np.ndarray, channels: tuple[int, int] = (0, 1)) -> np.ndarray:
+    """Coefficients of ``det(I + diag(k) L) = a + b k₁ + c k₂ + d k₁ k₂``.
+
+    ``k`` scales rows ``channels`` of ``L`` (the other channels keep gain 1).
+    Multilinearity of the determinant in the rows gives each coefficient as one
+    determinant, with no cancellation: rows ``i₁, i₂`` of ``I + L`` replaced by
+    unit rows (``a``), row ``i₁`` by ``L[i₁]`` (``b``), row ``i₂`` by ``L[i₂]``
+    (``c``), both (``d``).  Paper 2, eqs. 3-4 (with ``W^u = −L``).
+
+    Parameters
+    ----------
+    L : ndarray, shape (m, m) or (m, m, N)
+        Loop transfer matrix (input cut) at one or ``N`` frequencies.
+    channels : (int, int)
+        The two scaled rows.
+
+    Returns
+    -------
+    ndarray, shape (4,) or (4, N)
+        ``a, b, c, d``.
+
+    Examples
+    --------
+    >>> L = np.array([[0.5, 2.0], [0.25, 3.0]])
+    >>> bilinear_coefficients(L).round(6)
+    array([1. , 0.5, 3. , 1. ])
+    """
+    L = np.asarray(L)
+    single = L.ndim == 2
+    Ls = L[:, :, None] if single else L
+    m = Ls.shape[0]
+    i1, i2 = channels
+    base = np.moveaxis(Ls, 2, 0) + np.eye(m)[None]            # (N, m, m) rows of I + L
+    out = []
+    for r1, r2 in ((False, False), (True, False), (False, True), (True, True)):
+        M = base.copy()
+        M[:, i1, :] = Ls[i1, :, :].T if r1 else np.eye(m)[i1]
+        M[:, i2, :] = Ls[i2, :, :].T if r2 else np.eye(m)[i2]
+        if m == 2:
+            out.append(M[:, 0, 0] * M[:, 1, 1] - M[:, 0, 1] * M[:, 1, 0])
+        else:
+            out.append(np.linalg.det(M))
+    res = np.array(out)
+    return res[:, 0] if single else res
+
+
+def _real_coefficients(A: np.ndarray, B: np.ndarray, C: np.ndarray, D: np.ndarray,
+                       s: float, channels: tuple[int, int]) -> np.ndarray:
+    """Bilinear coefficients of ``det [[sI − A, B], [−diag(k) C, I + diag(k) D]]`` (real s)."""
+    n, m = B.shape
+    top = np.hstack([s * np.eye(n) - A, B])
+    rows_k = np.hstack([-C, D])                                 # multiplied by k_i
+    rows_1 = np.hstack([np.zeros((m, n)), np.eye(m)])
+    base = np.vstack([top, rows_1 + rows_k])                    # all gains 1
+    i1, i2 = (n + channels[0], n + channels[1])
+    out = []
+    for r1, r2 in ((False, False), (True, False), (False, True), (True, True)):
+        M = base.copy()
+        M[i1] = rows_k[channels[0]] if r1 else rows_1[channels[0]]
+        M[i2] = rows_k[channels[1]] if r2 else rows_1[channels[1]]
+        out.append(np.linalg.det(M))
+    return np.array(out)
+
+
+def _infinity_coefficients(D: np.ndarray, channels: tuple[int, int]) -> np.ndarray:
+    return bilinear_coefficients(D.astype(complex), channels).real
+
+
+def _solve_bilinear(coef: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Real solutions ``(k1, k2)`` of the complex bilinear equation, per frequency.
+
+    Returns arrays of shape (N, 2) (two slots; nan where there is no solution).
+    """
+    a, b, c, d = coef
+    scale = np.max(np.abs(coef), axis=0)
+    scale = np.where(scale > 0, scale, 1.0)
+    a, b, c, d = a / scale, b / scale, c / scale, d / scale
+    q2 = (b * np.conj(d)).imag
+    q1 = (a * np.conj(d)).imag + (b * np.conj(c)).imag
+    q0 = (a * np.conj(c)).imag
+    N = a.size
+    k1 = np.full((N, 2), np.nan)
+    eps = 1e-13
+    with np.errstate(invalid="ignore", divide="ignore", over="ignore"):
+        quad = np.abs(q2) > eps
+        disc = q1 * q1 - 4.0 * q2 * q0
+        ok = quad & (disc >= 0)
+        sq = np.sqrt(np.where(ok, disc, 0.0))
+        t = -0.5 * (q1 + np.where(q1 >= 0, 1.0, -1.0) * sq)
+        r1 = np.where(ok, t / np.where(quad, q2, 1.0), np.nan)
+        r2 = np.where(ok & (t != 0), q0 / np.where(t != 0, t, 1.0), np.where(ok, r1, np.nan))
+        k1[:, 0] = r1
+        k1[:, 1] = r2
+        lin = ~quad & (np.abs(q1) > eps)
+        k1[lin, 0] = -q0[lin] / q1[lin]
+        num = a[:, None] + b[:, None] * k1
+        den = c[:, None] + d[:, None] * k1
+        den2 = np.abs(den) ** 2
+        k2 = -(num * np.conj(den)).real / den2
+        bad = ~np.isfinite(k1) | ~np.isfinite(k2) | (den2 < 1e-26)
+    k1[bad] = np.nan
+    k2[bad] = np.nan
+    return k1, k2
+
+
+# ---------------------------------------------------------------------------
+# loop access (the Loop contract: frequency_response, state_space, open_loop_poles)
+
+
+@dataclass(frozen=True)
+class _LoopView:
+    m: int
+    names: tuple[str, ...]
+    dt: float | None
+    A: np.ndarray
+    B: np.ndarray
+    C: np.ndarray
+    D: np.ndarray
+    ol_poles: np.ndarray
+    has_delay: bool
+    loop: Any
+
+    def fr(self, omega: np.ndarray) -> np.ndarray:
+        with np.errstate(all="ignore"):
+            return np.asarray(self.loop.frequency_response(np.asarray(omega, dtype=float)),
+                              dtype=complex)
+
+
+def _view(loop: Any) -> _LoopView:
+    for attr in ("frequency_response", "state_space", "n_channels", "open_loop_poles"):
+        if not hasattr(loop, attr):
+            raise LoopError(f"stability_region: expected an aeroftc.Loop; got "
+                            f"{type(loop).__name__} without .{attr}. Build one with "
+                            "aeroftc.Loop(plant, controller)")
+    ss = loop.state_space()
+    A, B, C, D = (np.asarray(x, dtype=float) for x in (ss.A, ss.B, ss.C, ss.D))
+    m = int(loop.n_channels)
+    names = tuple(getattr(loop, "channel_names", None) or [f"u{k}" for k in range(m)])
+    delay = np.asarray(getattr(loop, "delay", None) if getattr(loop, "delay", None) is not None
+                       else np.zeros(m), dtype=float)
+    return _LoopView(m=m, names=names, dt=getattr(loop, "dt", None), A=A, B=B, C=C, D=D,
+                     ol_poles=np.asarray(loop.open_loop_poles(), dtype=complex),
+                     has_delay=bool(np.any(delay > 0)), loop=loop)
+
+
+def _channels(channels: Sequence[int | str], view: _LoopView) -> tuple[int, int]:
+    if isinstance(channels, str) or len(channels) != 2:
+        raise LoopError(f"stability_region: channels is {channels!r}; expected two channels "
+                        f"(indices or names from {list(view.names)}), e.g. channels=(0, 1)")
+    out = []
+    for c in channels:
+        if isinstance(c, str):
+            if c not in view.names:
+                raise LoopError(f"stability_region: unknown channel {c!r}; the loop's channels "
+                                f"are {list(view.names)}")
+            out.append(view.names.index(c))
+        elif isinstance(c, int | np.integer) and not isinstance(c, bool) and 0 <= c < view.m:
+            out.append(int(c))
+        else:
+            raise LoopError(f"stability_region: channel {c!r} is not an index in "
+                            f"0..{view.m - 1} or a name from {list(view.names)}")
+    if out[0] == out[1]:
+        raise LoopError(f"stability_region: both channels are {view.names[out[0]]!r}; "
+                        "choose two different channels")
+    return out[0], out[1]
+
+
+def _range(value: object, name: str) -> tuple[float, float]:
+    try:
+        lo, hi = (float(v) for v in value)  # type: ignore[attr-defined]
+    except (TypeError, ValueError):
+        raise LoopError(f"stability_region: {name} is {value!r}; expected a pair (lo, hi) "
+                        "of finite numbers with lo < hi") from None
+    if not (math.isfinite(lo) and math.isfinite(hi) and lo < hi):
+        raise LoopError(f"stability_region: {name} = ({lo}, {hi}); expected finite lo < hi")
+    return lo, hi
+
+
+def _grid_sizes(n: object) -> tuple[int, int]:
+    vals = (n, n) if isinstance(n, int | np.integer) else n
+    try:
+        n1, n2 = (int(v) for v in vals)  # type: ignore[union-attr]
+        ok = all(isinstance(v, int | np.integer) and not isinstance(v, bool)
+                 for v in vals)  # type: ignore[union-attr]
+    except (TypeError, ValueError):
+        ok = False
+    if not ok or n1 < 3 or n2 < 3 or n1 * n2 > 4_000_000:
+        raise LoopError(f"stability_region: n is {n!r}; expected an integer (or a pair) "
+                        ">= 3 with at most 4 000 000 grid points")
+    return n1, n2
+
+
+# ---------------------------------------------------------------------------
+# closed-loop poles (state space of L; delays by the loop's Padé approximants)
+
+
+def _closed_loop_A(view: _LoopView, gains: np.ndarray) -> np.ndarray:
+    """``A − B (I + G D)⁻¹ G C`` for a batch of full gain vectors ``gains`` (P, m)."""
+    A, B, C, D = view.A, view.B, view.C, view.D
+    G = gains[:, :, None] * np.eye(view.m)[None]              # (P, m, m)
+    if not np.any(D):
+        return A[None] - np.einsum("nm,Pmq,qk->Pnk", B, G, C)
+    M = np.eye(view.m)[None] + G @ D[None]
+    X = np.linalg.solve(M, G @ C[None])                         # (P, m, n)
+    return A[None] - B[None] @ X
+
+
+def _spectral_abscissa(view: _LoopView, gains: np.ndarray, chunk: int = 4096) -> np.ndarray:
+    """max Re(pole) (continuous) or max |pole| − 1 (discrete) for each gain vector."""
+    out = np.empty(gains.shape[0])
+    if view.A.shape[0] == 0:
+        out[:] = -np.inf
+        return out
+    for lo in range(0, gains.shape[0], chunk):
+        Acl = _closed_loop_A(view, gains[lo:lo + chunk])
+        ev = np.linalg.eigvals(Acl)
+        # a pole within round-off of the boundary (a disconnected integrator) is not stable
+        tol = 1e-10 * np.maximum(1.0, np.abs(ev).max(axis=1))
+        out[lo:lo + chunk] = ((np.abs(ev).max(axis=1) - 1.0) if view.dt is not None
+                              else ev.real.max(axis=1)) + tol
+    return out
+
+
+def _full_gains(view: _LoopView, ch: tuple[int, int], g1: np.ndarray,
+                g2: np.ndarray) -> np.ndarray:
+    G = np.ones((g1.size, view.m))
+    G[:, ch[0]] = g1
+    G[:, ch[1]] = g2
+    return G
+
+
+# ---------------------------------------------------------------------------
+# the frequency grid
+
+
+def _omega_range(view: _LoopView) -> tuple[float, float]:
+    p = view.ol_poles
+    if view.dt is not None:
+        T = float(view.dt)
+        with np.errstate(divide="ignore"):
+            sp = np.log(p[np.abs(p) > 0].astype(complex)) / T
+        mags = np.abs(sp)
+        nz = mags[mags > 1e-9 / T]
+        lo = 1e-4 * (nz.min() if nz.size else 1.0 / T)
+        return min(lo, 1e-4 * math.pi / T), math.pi / T
+    mags = np.abs(p)
+    nz = mags[mags > 1e-9]
+    small = nz.min() if nz.size else 1.0
+    big = nz.max() if nz.size else 1.0
+    hi = 1e3 * max(big, 1.0)
+    if view.has_delay:
+        tau = float(np.max(np.asarray(view.loop.delay, dtype=float)))
+        hi = max(hi, 1e3 / tau)
+    return 1e-4 * min(small, 1.0), hi
+
+
+def _cells(k1: np.ndarray, k2: np.ndarray, lo1: float, h1: float, lo2: float,
+           h2: float) -> tuple[np.ndarray, np.ndarray]:
+    with np.errstate(invalid="ignore", over="ignore"):
+        u = np.clip((k1 - lo1) / h1, -1e9, 1e9)
+        v = np.clip((k2 - lo2) / h2, -1e9, 1e9)
+    return u, v
+
+
+def _match_swaps(u: np.ndarray, v: np.ndarray) -> np.ndarray:
+    """For each interval, True if slots must be swapped to continue the curves."""
+    def cost(a_u, a_v, b_u, b_v):
+        va, vb = np.isfinite(a_u), np.isfinite(b_u)
+        d = np.hypot(a_u - b_u, a_v - b_v)
+        return np.where(va & vb, d, np.where(va == vb, 0.0, 1e12))
+    with np.errstate(invalid="ignore"):
+        same = cost(u[:-1, 0], v[:-1, 0], u[1:, 0], v[1:, 0]) + \
+            cost(u[:-1, 1], v[:-1, 1], u[1:, 1], v[1:, 1])
+        swap = cost(u[:-1, 0], v[:-1, 0], u[1:, 1], v[1:, 1]) + \
+            cost(u[:-1, 1], v[:-1, 1], u[1:, 0], v[1:, 0])
+    return swap < same
+
+
+def _track(u: np.ndarray, v: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Reorder the two slots so each follows one continuous curve."""
+    sw = _match_swaps(u, v)
+    parity = np.concatenate([[False], np.cumsum(sw) % 2 == 1])
+    idx = np.where(parity[:, None], [[1, 0]], [[0, 1]])
+    rows = np.arange(u.shape[0])[:, None]
+    return u[rows, idx], v[rows, idx]
+
+
+def _refine_flags(u: np.ndarray, v: np.ndarray, n1: int, n2: int) -> np.ndarray:
+    """Intervals whose boundary segments are too long (or end) near the rectangle."""
+    def inside(uu, vv):
+        return (uu > -2) & (uu < n1 + 1) & (vv > -2) & (vv < n2 + 1)
+    flags = np.zeros(u.shape[0] - 1, dtype=bool)
+    with np.errstate(invalid="ignore"):
+        for s in range(2):
+            a_u, a_v, b_u, b_v = u[:-1, s], v[:-1, s], u[1:, s], v[1:, s]
+            va, vb = np.isfinite(a_u), np.isfinite(b_u)
+            length = np.hypot(a_u - b_u, a_v - b_v)
+            near = (np.maximum(a_u, b_u) > -2) & (np.minimum(a_u, b_u) < n1 + 1) & \
+                (np.maximum(a_v, b_v) > -2) & (np.minimum(a_v, b_v) < n2 + 1)
+            flags |= va & vb & near & (length > _SEG_REFINE)
+            flags |= (va != vb) & ((va & inside(a_u, a_v)) | (vb & inside(b_u, b_v)))
+    return flags
+
+
+@dataclass
+class _Sweep:
+    omega: np.ndarray
+    coef: np.ndarray
+    Lw: np.ndarray
+    lines: tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]   # k1, k2, omega, on-row?
+
+
+def _normalised(coef: np.ndarray) -> np.ndarray:
+    scale = np.max(np.abs(coef), axis=0)
+    return coef / np.where(scale > 0, scale, 1.0)
+
+
+def _line_function(coef: np.ndarray, fixed: np.ndarray, row: bool,
+                   pointwise: bool = False) -> tuple[np.ndarray, ...]:
+    """On the line k2 = fixed (row) or k1 = fixed: det = α + k β; returns (α, β)."""
+    a, b, c, d = _normalised(coef)
+    f = fixed if pointwise else fixed[:, None]
+    if row:
+        return a + c * f, b + d * f
+    return a + b * f, c + d * f
+
+
+def _line_crossings(view: _LoopView, ch: tuple[int, int], omega: np.ndarray,
+                    coef: np.ndarray, fixed: np.ndarray, row: bool, free: tuple[float, float],
+                    iters: int = 4) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Exact D-decomposition on grid lines: gain k on the line where det(I + diag(k)L) = 0.
+
+    On a grid line one gain is fixed and the determinant is ``α(ω) + k β(ω)``;
+    it vanishes for real ``k`` where ``g = Im(α β̄)`` changes sign (then
+    ``k = −Re(α β̄)/|β|²``).  Sign changes on the frequency grid are refined by
+    the Illinois variant of regula falsi on the loop's own frequency response.
+    Returns (line index, k, ω) of every crossing with ``k`` in ``free``.
+    """
+    alpha, beta = _line_function(coef, fixed, row)
+    with np.errstate(invalid="ignore"):
+        g = (alpha * np.conj(beta)).imag
+        sg = np.sign(g)
+        fin = np.isfinite(g)
+        hit = fin[:, :-1] & fin[:, 1:] & (sg[:, :-1] * sg[:, 1:] < 0)
+    li, wi = np.nonzero(hit)
+    # keep the crossings whose linearly interpolated gain is anywhere near the range
+    with np.errstate(invalid="ignore", divide="ignore"):
+        t = g[li, wi] / (g[li, wi] - g[li, wi + 1])
+        al = alpha[li, wi] + t * (alpha[li, wi + 1] - alpha[li, wi])
+        be = beta[li, wi] + t * (beta[li, wi + 1] - beta[li, wi])
+        k_est = -(al * np.conj(be)).real / np.abs(be) ** 2
+    span = free[1] - free[0]
+    near = np.isfinite(k_est) & (k_est > free[0] - span) & (k_est < free[1] + span)
+    li, wi = li[near], wi[near]
+    if li.size == 0:
+        z = np.zeros(0)
+        return z.astype(int), z, z
+    wa, wb = omega[wi].copy(), omega[wi + 1].copy()
+    ga, gb = g[li, wi].copy(), g[li, wi + 1].copy()
+    f = fixed[li]
+    last = np.zeros(li.size, int)
+    wx = wa
+    for _ in range(iters):
+        with np.errstate(invalid="ignore", divide="ignore"):
+            wx = (wa * gb - wb * ga) / (gb - ga)
+        wx = np.where(np.isfinite(wx), wx, 0.5 * (wa + wb))
+        wx = np.clip(wx, np.minimum(wa, wb), np.maximum(wa, wb))
+        al, be = _line_function(bilinear_coefficients(view.fr(wx), ch), f, row, pointwise=True)
+        gx = (al * np.conj(be)).imag
+        keep_a = np.sign(gx) != np.sign(ga)          # root in [wa, wx]: replace b
+        nwa, nga = np.where(keep_a, wa, wx), np.where(keep_a, ga, gx)
+        nwb, ngb = np.where(keep_a, wx, wb), np.where(keep_a, gx, gb)
+        # Illinois: the end kept twice in a row has its value halved
+        nga = np.where(keep_a & (last == 1), nga / 2, nga)
+        ngb = np.where(~keep_a & (last == -1), ngb / 2, ngb)
+        last = np.where(keep_a, 1, -1)
+        wa, ga, wb, gb = nwa, nga, nwb, ngb
+    al, be = _line_function(bilinear_coefficients(view.fr(wx), ch), f, row, pointwise=True)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        k = -(al * np.conj(be)).real / np.abs(be) ** 2
+    keep = np.isfinite(k) & (k >= free[0]) & (k <= free[1])
+    return li[keep], k[keep], wx[keep]
+
+
+def _sweep(view: _LoopView, ch: tuple[int, int], grid: tuple[float, float, float, float],
+           n1: int, n2: int) -> _Sweep:
+    lo1, h1, lo2, h2 = grid
+    g1 = lo1 + h1 * np.arange(n1)
+    g2 = lo2 + h2 * np.arange(n2)
+    w_lo, w_hi = _omega_range(view)
+    omega = np.geomspace(w_lo, w_hi, _N_OMEGA)
+    Lw = view.fr(omega)
+    # extend upwards while the loop is still large at the top (continuous loops)
+    if view.dt is None:
+        kmax = max(abs(g1[0]), abs(g1[-1]), abs(g2[0]), abs(g2[-1]), 1.0)
+        for _ in range(6):
+            top = np.abs(Lw[:, :, -1] - view.D).max()
+            if not np.isfinite(top) or top * kmax < 1e-6:
+                break
+            extra = np.geomspace(omega[-1], omega[-1] * 100, 200)[1:]
+            omega = np.concatenate([omega, extra])
+            Lw = np.concatenate([Lw, view.fr(extra)], axis=2)
+    coef = bilinear_coefficients(Lw, ch)
+    # exact crossings on every grid line (rows: k2 fixed; columns: k1 fixed)
+    rj, rk, rw = _line_crossings(view, ch, omega, coef, g2, True,
+                                 (g1[0] - h1, g1[-1] + h1))
+    ci, ck, cw = _line_crossings(view, ch, omega, coef, g1, False,
+                                 (g2[0] - h2, g2[-1] + h2))
+    lines = (np.concatenate([rk, g1[ci]]), np.concatenate([g2[rj], ck]),
+             np.concatenate([rw, cw]), np.concatenate([np.ones(rk.size, bool),
+                                                       np.zeros(ck.size, bool)]))
+    # seed the frequency grid with the crossing frequencies, then refine the curves
+    seeds = np.unique(lines[2])
+    seeds = seeds[~np.isin(seeds, omega)]
+    if seeds.size:
+        pos = np.searchsorted(omega, seeds)
+        Ls = view.fr(seeds)
+        omega = np.insert(omega, pos, seeds)
+        Lw = _insert_cols(Lw, pos, Ls)
+        coef = _insert_cols(coef, pos, bilinear_coefficients(Ls, ch))
+    for _ in range(_MAX_PASSES):
+        k1, k2 = _solve_bilinear(coef)
+        u, v = _cells(k1, k2, lo1, h1, lo2, h2)
+        u, v = _track(u, v)
+        flags = _refine_flags(u, v, n1, n2)
+        wid = omega[1:] - omega[:-1]
+        flags &= wid > 1e-11 * omega[1:]
+        if not flags.any() or omega.size > _MAX_OMEGA:
+            break
+        idx = np.nonzero(flags)[0]
+        mids = 0.5 * (omega[idx] + omega[idx + 1])
+        Lm = view.fr(mids)
+        cm = bilinear_coefficients(Lm, ch)
+        omega = np.insert(omega, idx + 1, mids)
+        Lw = _insert_cols(Lw, idx + 1, Lm)
+        coef = _insert_cols(coef, idx + 1, cm)
+    return _Sweep(omega=omega, coef=coef, Lw=Lw, lines=lines)
+
+
+def _insert_cols(arr: np.ndarray, pos: np.ndarray, new: np.ndarray) -> np.ndarray:
+    """Insert the last-axis columns ``new`` before positions ``pos`` of ``arr``."""
+    return np.insert(arr, pos, new, axis=arr.ndim - 1)
+
+
+# ---------------------------------------------------------------------------
+# curves, cuts, regions
+
+
+def _conic_polylines(coef: np.ndarray, rect: tuple[float, float, float, float],
+                     npts: int) -> list[tuple[np.ndarray, np.ndarray]]:
+    """Points of the real conic ``a + b x + c y + d x y = 0`` inside ``rect``."""
+    a, b, c, d = (float(x) for x in coef)
+    x_lo, x_hi, y_lo, y_hi = rect
+    scale = max(abs(a), abs(b), abs(c), abs(d))
+    if scale == 0:
+        return []
+    a, b, c, d = a / scale, b / scale, c / scale, d / scale
+    out = []
+    xs = np.linspace(x_lo, x_hi, npts)
+    ys = np.linspace(y_lo, y_hi, npts)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        # y as a function of x and x as a function of y; keep the better-conditioned one
+        y_of_x = -(a + b * xs) / (c + d * xs)
+        x_of_y = -(a + c * ys) / (b + d * ys)
+    gx = np.abs(c + d * xs) * (y_hi - y_lo) >= np.abs(b + d * y_of_x) * (x_hi - x_lo)
+    gy = np.abs(b + d * ys) * (x_hi - x_lo) > np.abs(c + d * x_of_y) * (y_hi - y_lo)
+    for p, q, good in ((xs, y_of_x, gx), (x_of_y, ys, gy)):
+        keep = good & np.isfinite(p) & np.isfinite(q) & (p >= x_lo) & (p <= x_hi) & \
+            (q >= y_lo) & (q <= y_hi)
+        if keep.any():
+            runs = np.split(np.arange(keep.size), np.nonzero(np.diff(keep.astype(int)))[0] + 1)
+            for r in runs:
+                if keep[r[0]]:
+                    out.append((p[r], q[r]))
+    return out
+
+
+def _cut_from_conic(coef: np.ndarray, K1: np.ndarray, K2: np.ndarray) -> tuple[np.ndarray, ...]:
+    """Grid edges across which the bilinear function changes sign (exact: it is linear there)."""
+    a, b, c, d = (float(x) for x in coef)
+    scale = max(abs(a), abs(b), abs(c), abs(d))
+    if scale == 0:
+        z = np.zeros((K1.shape[0] - 1, K1.shape[1]), bool)
+        return z, np.zeros((K1.shape[0], K1.shape[1] - 1), bool)
+    g = (a + b * K1 + c * K2 + d * K1 * K2) / scale
+    s = np.sign(g)
+    cut_h = (s[:-1, :] * s[1:, :]) <= 0
+    cut_v = (s[:, :-1] * s[:, 1:]) <= 0
+    return cut_h, cut_v
+
+
+def _cut_from_segments(pu: np.ndarray, pv: np.ndarray, qu: np.ndarray, qv: np.ndarray,
+                       n1: int, n2: int) -> tuple[np.ndarray, np.ndarray]:
+    """Edges cut by segments P→Q (cell coordinates, each at most one cell long)."""
+    cut_h = np.zeros((n1 - 1, n2), bool)      # edge (i, j)-(i+1, j) lies on v = j
+    cut_v = np.zeros((n1, n2 - 1), bool)      # edge (i, j)-(i, j+1) lies on u = i
+    with np.errstate(invalid="ignore", divide="ignore"):
+        for (a, b, c, e, cut, na, nb) in ((pv, qv, pu, qu, cut_h, n2, n1),
+                                          (pu, qu, pv, qv, cut_v, n1, n2)):
+            # crossing of the line (a-coordinate) = integer j; position along it from c→e
+            j = np.ceil(np.minimum(a, b))
+            hit = (j <= np.maximum(a, b)) & (a != b)
+            hit |= (a == b) & (a == np.round(a))
+            t = np.where(a != b, (j - a) / np.where(a != b, b - a, 1.0), 0.0)
+            pos = c + t * (e - c)
+            for cand in (np.floor(pos), np.ceil(pos) - 1):
+                i = cand
+                ok = hit & (j >= 0) & (j <= na - 1) & (i >= 0) & (i <= nb - 2)
+                ii, jj = i[ok].astype(int), j[ok].astype(int)
+                if cut is cut_h:
+                    cut[ii, jj] = True
+                else:
+                    cut[jj, ii] = True
+    return cut_h, cut_v
+
+
+def _components(cut_h: np.ndarray, cut_v: np.ndarray) -> tuple[int, np.ndarray]:
+    n1, n2 = cut_v.shape[0], cut_h.shape[1]
+    idx = np.arange(n1 * n2).reshape(n1, n2)
+    rows, cols = [], []
+    ok = ~cut_h
+    rows.append(idx[:-1, :][ok])
+    cols.append(idx[1:, :][ok])
+    ok = ~cut_v
+    rows.append(idx[:, :-1][ok])
+    cols.append(idx[:, 1:][ok])
+    r = np.concatenate(rows)
+    c = np.concatenate(cols)
+    g = scipy.sparse.coo_matrix((np.ones(r.size, dtype=np.int8), (r, c)), shape=(n1 * n2,) * 2)
+    ncomp, labels = scipy.sparse.csgraph.connected_components(g, directed=False)
+    return ncomp, labels.reshape(n1, n2)
+
+
+def _representatives(labels: np.ndarray, ncomp: int, cut_h: np.ndarray,
+                     cut_v: np.ndarray) -> np.ndarray:
+    """For each region, its node farthest from every cut edge."""
+    touched = np.zeros(labels.shape, bool)
+    touched[:-1, :] |= cut_h
+    touched[1:, :] |= cut_h
+    touched[:, :-1] |= cut_v
+    touched[:, 1:] |= cut_v
+    dist = scipy.ndimage.distance_transform_edt(~touched) if touched.any() else \
+        np.ones(labels.shape)
+    pos = scipy.ndimage.maximum_position(dist, labels, index=np.arange(ncomp))
+    return np.array(pos, dtype=int).reshape(ncomp, 2)
+
+
+# ---------------------------------------------------------------------------
+# the public function
+
+
+def stability_region(
+    loop: Any,
+    k1: tuple[float, float] = (0.0, 2.0),
+    k2: tuple[float, float] = (0.0, 2.0),
+    *,
+    channels: Sequence[int | str] = (0, 1),
+    n: int | tuple[int, int] = 201,
+    methods: Sequence[str] = ("loop_at_a_time", "return_difference", "characteristic_loci"),
+) -> StabilityRegion:
+    """Stability domain in the plane of the gains of two channels (paper 2, Fig. 3).
+
+    Parameters
+    ----------
+    loop : aeroftc.Loop
+        The feedback loop ``u = −K y``; its channels are the plant inputs.
+    k1, k2 : (float, float)
+        Ranges of the gains of ``channels[0]`` (x axis) and ``channels[1]``.
+    channels : (int or str, int or str)
+        The two scaled channels (indices or names); every other channel keeps
+        gain 1.  The gains scale the controller outputs: ``L(k) = diag(k) K P``
+        (as ``loop.with_gains``).
+    n : int or (int, int)
+        Grid points per axis.
+    methods : sequence of str
+        Paper 2's methods to run besides the exact D-decomposition, from
+        :data:`METHODS`: ``"loop_at_a_time"`` (both channels, eq. 7),
+        ``"return_difference"`` (eq. 6), ``"characteristic_loci"`` (eq. 13),
+        ``"poles"`` (closed-loop poles at every grid point).  ``()`` for the
+        exact domain alone (fastest).
+
+    Returns
+    -------
+    StabilityRegion
+        Grids, the exact mask and boundary curves, and a :class:`MethodDomain`
+        per method.
+
+    Raises
+    ------
+    LoopError
+        Bad ranges, channels, grid size or method names.
+
+    Notes
+    -----
+    See the module docstring for the D-decomposition.  Cost: about 1500-5000
+    frequency-response evaluations of the loop, a few hundred closed-form
+    quadratics per frequency, one closed-loop pole computation per region.
+    """
+    methods = tuple(methods) if not isinstance(methods, str) else (methods,)
+    for mname in methods:
+        if mname not in METHODS:
+            raise LoopError(f"stability_region: unknown method {mname!r}; expected some of "
+                            f"{list(METHODS)}")
+    view = _view(loop)
+    if view.m < 2:
+        raise LoopError(f"stability_region: the loop has {view.m} channel; a gain plane needs "
+                        "at least two")
+    ch = _channels(channels, view)
+    lo1, hi1 = _range(k1, "k1")
+    lo2, hi2 = _range(k2, "k2")
+    n1, n2 = _grid_sizes(n)
+    g1 = np.linspace(lo1, hi1, n1)
+    g2 = np.linspace(lo2, hi2, n2)
+    h1, h2 = (hi1 - lo1) / (n1 - 1), (hi2 - lo2) / (n2 - 1)
+
+    t0 = time.perf_counter()
+    sw = _sweep(view, ch, (lo1, h1, lo2, h2), n1, n2)
+    K1, K2 = np.meshgrid(g1, g2, indexing="ij")
+    cut_h = np.zeros((n1 - 1, n2), bool)
+    cut_v = np.zeros((n1, n2 - 1), bool)
+    curves: list[BoundaryCurve] = []
+    pts: list[np.ndarray] = []
+    rect = (lo1 - 2 * h1, hi1 + 2 * h1, lo2 - 2 * h2, hi2 + 2 * h2)
+
+    # real-root and infinity conics
+    conics: list[tuple[np.ndarray, float, str]] = []
+    if view.dt is None:
+        conics.append((_real_coefficients(view.A, view.B, view.C, view.D, 0.0, ch), 0.0, "real"))
+        if np.any(view.D):
+            conics.append((_infinity_coefficients(view.D, ch), math.inf, "infinity"))
+    else:
+        for z, w, kind in ((1.0, 0.0, "real"), (-1.0, math.pi / view.dt, "nyquist")):
+            conics.append((_real_coefficients(view.A, view.B, view.C, view.D, z, ch), w, kind))
+    on_curve = np.zeros((n1, n2), bool)      # nodes exactly on a real-root conic
+    kx, ky = max(abs(lo1), abs(hi1), 1e-300), max(abs(lo2), abs(hi2), 1e-300)
+    mono = np.array([1.0, kx, ky, kx * ky])
+    p_ol = np.abs(view.ol_poles if view.dt is None else np.abs(np.log(
+        view.ol_poles[np.abs(view.ol_poles) > 0]) / view.dt))
+    sigma = 1e-3 * float(np.min(p_ol[p_ol > 1e-9], initial=1.0))
+    for coef, w, kind in conics:
+        # a conic that vanishes identically marks a fixed (hidden) pole on the boundary: it
+        # is no curve.  Compare with the same determinant a little off the boundary.
+        s0 = 0.0 if kind == "real" and view.dt is None else (1.0 if kind == "real" else -1.0)
+        shift = sigma if view.dt is None else sigma * view.dt * (1.0 if s0 > 0 else -1.0)
+        ref = _real_coefficients(view.A, view.B, view.C, view.D, s0 + shift, ch) \
+            if kind != "infinity" else coef
+        if np.max(np.abs(coef) * mono) <= 1e-6 * np.max(np.abs(ref) * mono):
+            continue
+        # drop terms at round-off level (e.g. the exact zeros of a gain-zero integrator)
+        term = np.abs(coef) * mono
+        coef = np.where(term < 1e-10 * term.max(), 0.0, coef)
+        ch_, cv_ = _cut_from_conic(coef, K1, K2)
+        on_curve |= (coef[0] + coef[1] * K1 + coef[2] * K2 + coef[3] * K1 * K2) == 0
+        cut_h |= ch_
+        cut_v |= cv_
+        for x, y in _conic_polylines(coef, rect, 8 * max(n1, n2)):
+            curves.append(BoundaryCurve(x, y, np.full(x.size, w), kind))
+            pts.append(np.column_stack([(x - lo1) / h1, (y - lo2) / h2]))
+
+    # complex crossings
+    sk1, sk2 = _solve_bilinear(sw.coef)
+    u, v = _cells(sk1, sk2, lo1, h1, lo2, h2)
+    u, v = _track(u, v)
+    sw_k1 = lo1 + h1 * u
+    sw_k2 = lo2 + h2 * v
+    unresolved = 0
+    seg_p, seg_q = [], []
+    win = (u > -2) & (u < n1 + 1) & (v > -2) & (v < n2 + 1)
+    for s in range(2):
+        a_u, a_v, b_u, b_v = u[:-1, s], v[:-1, s], u[1:, s], v[1:, s]
+        with np.errstate(invalid="ignore"):
+            length = np.hypot(a_u - b_u, a_v - b_v)
+            valid = np.isfinite(length)
+            near = valid & (win[:-1, s] | win[1:, s])
+            good = near & (length <= _SEG_JUMP)
+        unresolved += int(np.count_nonzero(near & (length > _SEG_JUMP) &
+                                           (win[:-1, s] & win[1:, s])))
+        seg_p.append(np.column_stack([a_u[good], a_v[good]]))
+        seg_q.append(np.column_stack([b_u[good], b_v[good]]))
+        # polylines: runs of consecutive good segments
+        ok = np.concatenate([good, [False]])
+        starts = np.nonzero(ok & ~np.concatenate([[False], ok[:-1]]))[0]
+        for st in starts:
+            en = st
+            while ok[en]:
+                en += 1
+            sl = slice(st, en + 1)
+            curves.append(BoundaryCurve(sw_k1[sl, s].copy(), sw_k2[sl, s].copy(),
+                                        sw.omega[sl].copy(), "complex"))
+            pts.append(np.column_stack([u[sl, s], v[sl, s]]))
+    # turning points: both slots valid on one side of an interval, neither on the other
+    fin = np.isfinite(u)
+    both = fin[:, 0] & fin[:, 1]
+    none = ~fin[:, 0] & ~fin[:, 1]
+    for i in np.nonzero((both[:-1] & none[1:]) | (none[:-1] & both[1:]))[0]:
+        r = i if both[i] else i + 1
+        if math.hypot(u[r, 0] - u[r, 1], v[r, 0] - v[r, 1]) <= _SEG_JUMP and win[r].any():
+            seg_p.append(np.array([[u[r, 0], v[r, 0]]]))
+            seg_q.append(np.array([[u[r, 1], v[r, 1]]]))
+    # exact crossings of the grid lines
+    lk1, lk2, _, on_row = sw.lines
+    lu, lv = (lk1 - lo1) / h1, (lk2 - lo2) / h2
+    i = np.floor(lu[on_row]).astype(int)
+    j = np.rint(lv[on_row]).astype(int)
+    ok = (i >= 0) & (i <= n1 - 2)
+    cut_h[i[ok], j[ok]] = True
+    i = np.rint(lu[~on_row]).astype(int)
+    j = np.floor(lv[~on_row]).astype(int)
+    ok = (j >= 0) & (j <= n2 - 2)
+    cut_v[i[ok], j[ok]] = True
+    pts.append(np.column_stack([lu, lv]))
+    P = np.concatenate(seg_p) if seg_p else np.zeros((0, 2))
+    Q = np.concatenate(seg_q) if seg_q else np.zeros((0, 2))
+    if P.shape[0]:
+        ch_, cv_ = _cut_from_segments(P[:, 0], P[:, 1], Q[:, 0], Q[:, 1], n1, n2)
+        cut_h |= ch_
+        cut_v |= cv_
+        pts.append(P)
+        pts.append(Q)
+
+    ncomp, labels = _components(cut_h, cut_v)
+    reps = _representatives(labels, ncomp, cut_h, cut_v)
+    # a region made of nodes exactly on a real-root conic has a pole at s = 0 (z = ±1):
+    # not asymptotically stable, no test needed (e.g. the axis k = 0 of a channel with an
+    # integrator)
+    region_stable = np.zeros(ncomp, bool)
+    pure = scipy.ndimage.minimum(on_curve.astype(int), labels, index=np.arange(ncomp))
+    test = np.asarray(pure, dtype=float) == 0
+    if test.any():
+        gains = _full_gains(view, ch, g1[reps[test, 0]], g2[reps[test, 1]])
+        region_stable[test] = _spectral_abscissa(view, gains) < 0
+    stable = region_stable[labels]
+    seconds = time.perf_counter() - t0
+    allpts = np.concatenate(pts) if pts else np.zeros((0, 2))
+    allpts = allpts[np.all(np.isfinite(allpts), axis=1)]
+
+    region = StabilityRegion(
+        k1=g1, k2=g2, stable=stable, boundary=tuple(curves), channels=ch,
+        channel_names=(view.names[ch[0]], view.names[ch[1]]), labels=labels,
+        region_points=np.column_stack([g1[reps[:, 0]], g2[reps[:, 1]]]),
+        region_stable=region_stable, omega=sw.omega, methods={},
+        discrete=view.dt is not None, seconds=seconds, unresolved=unresolved, _points=allpts)
+    for mname in methods:
+        for dom in _run_method(mname, view, ch, g1, g2, sw):
+            region.methods[dom.method] = dom
+    return region
+
+
+# ---------------------------------------------------------------------------
+# paper 2's methods, each with its own Nyquist count
+
+
+def _pole_counts(view: _LoopView) -> tuple[int, int, bool]:
+    """(open-loop poles strictly unstable, poles at s = 0 / z = 1, other poles on the boundary)."""
+    p = view.ol_poles
+    scale = max(1.0, float(np.abs(p).max(initial=0.0)))
+    tol = 1e-8 * scale
+    if view.dt is None:
+        at_one = np.abs(p) <= tol
+        unst = p.real > tol
+        on = (np.abs(p.real) <= tol) & ~at_one
+    else:
+        at_one = np.abs(p - 1.0) <= tol
+        unst = np.abs(p) > 1.0 + tol
+        on = (np.abs(np.abs(p) - 1.0) <= tol) & ~at_one
+    return int(unst.sum()), int(at_one.sum()), bool(on.any())
+
+
+def _winding(F: np.ndarray, omega: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Phase change (in units of π) of F along the ω grid, and its pole order q at ω → 0.
+
+    ``F`` has frequency on the last axis.  Near ``ω = 0`` F behaves like
+    ``c (jω)^(−q)``; ``q`` is read from the slope of ``log|F|`` over the first
+    decade of the grid.
+    """
+    with np.errstate(divide="ignore", invalid="ignore"):
+        inc = np.angle(F[..., 1:] / F[..., :-1])
+        turns = np.nansum(inc, axis=-1) / math.pi
+        i1 = int(np.searchsorted(omega, 10.0 * omega[0]))
+        i1 = min(max(i1, 1), omega.size - 1)
+        slope = (np.log(np.abs(F[..., i1])) - np.log(np.abs(F[..., 0]))) / \
+            math.log(omega[i1] / omega[0])
+    q = np.rint(-np.nan_to_num(slope, nan=0.0, posinf=0.0, neginf=0.0))
+    return turns, q
+
+
+def _nyquist_chunks(npts: int, nw: int) -> int:
+    return max(1, int(3_000_000 // max(nw, 1)))
+
+
+def _edge_points(stable: np.ndarray, g1: np.ndarray, g2: np.ndarray,
+                 value: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
+    """Points on the grid edges where ``stable`` changes (interpolating ``value`` = 0 if given)."""
+    xs, ys = [], []
+    dh = stable[:-1, :] != stable[1:, :]
+    dv = stable[:, :-1] != stable[:, 1:]
+    i, j = np.nonzero(dh)
+    t = np.full(i.size, 0.5)
+    if value is not None and i.size:
+        a, b = value[i, j], value[i + 1, j]
+        with np.errstate(invalid="ignore", divide="ignore"):
+            t = np.clip(np.nan_to_num(a / (a - b), nan=0.5), 0.0, 1.0)
+    xs.append(g1[i] + t * (g1[i + 1] - g1[i]))
+    ys.append(g2[j])
+    i, j = np.nonzero(dv)
+    t = np.full(i.size, 0.5)
+    if value is not None and i.size:
+        a, b = value[i, j], value[i, j + 1]
+        with np.errstate(invalid="ignore", divide="ignore"):
+            t = np.clip(np.nan_to_num(a / (a - b), nan=0.5), 0.0, 1.0)
+    xs.append(g1[i])
+    ys.append(g2[j] + t * (g2[j + 1] - g2[j]))
+    return np.concatenate(xs), np.concatenate(ys)
+
+
+def _gain_matrix(view: _LoopView, ch: tuple[int, int], G1: np.ndarray,
+                 G2: np.ndarray) -> np.ndarray:
+    kf = np.ones(G1.shape + (view.m,))
+    kf[..., ch[0]] = G1
+    kf[..., ch[1]] = G2
+    return kf
+
+
+def _run_method(name: str, view: _LoopView, ch: tuple[int, int], g1: np.ndarray,
+                g2: np.ndarray, sw: _Sweep) -> list[MethodDomain]:
+    t0 = time.perf_counter()
+    n1, n2 = g1.size, g2.size
+    K1, K2 = np.meshgrid(g1, g2, indexing="ij")
+    omega, Lw, coef = _method_grid(sw.omega, sw.Lw, sw.coef)
+    P, r0, on_axis = _pole_counts(view)
+    caveat = " (open-loop poles on the stability boundary away from s = 0: counts unreliable)" \
+        if on_axis else ""
+    nan = np.full(0, np.nan)
+
+    if name == "poles":
+        G = _full_gains(view, ch, K1.ravel(), K2.ravel())
+        alpha = _spectral_abscissa(view, G).reshape(n1, n2)
+        stable = alpha < 0
+        x, y = _edge_points(stable, g1, g2, alpha)
+        kind = "max |z| − 1" if view.dt is not None else "max Re s"
+        return [MethodDomain("poles", stable, x, y, np.full(x.size, np.nan),
+                             time.perf_counter() - t0,
+                             f"closed-loop poles at each of the {n1 * n2} grid points "
+                             f"(eigenvalues of A − B(I+GD)⁻¹GC; boundary where {kind} = 0"
+                             + (", delays by Padé approximants" if view.has_delay else "")
+                             + ")")]
+
+    if name == "return_difference":
+        a, b, c, d = coef
+        Z = np.empty(n1 * n2)
+        Q = np.empty(n1 * n2)
+        k1f, k2f = K1.ravel(), K2.ravel()
+        step = _nyquist_chunks(n1 * n2, omega.size)
+        for lo in range(0, n1 * n2, step):
+            x = k1f[lo:lo + step, None]
+            y = k2f[lo:lo + step, None]
+            F = a + b * x + c * y + d * x * y
+            turns, q = _winding(F, omega)
+            Z[lo:lo + step] = P - turns + q / 2
+            Q[lo:lo + step] = q
+        stable = ((np.rint(Z) == 0) & (Q == r0)).reshape(n1, n2)
+        x, y = _edge_points(stable, g1, g2)
+        return [MethodDomain("return_difference", stable, x, y, np.full(x.size, np.nan),
+                             time.perf_counter() - t0,
+                             "generalised Nyquist: Z = P − Δarg det(I + diag(k)L(jω))/π + q/2 "
+                             f"on {omega.size} frequencies (paper 2, eq. 6)" + caveat)]
+
+    if name == "characteristic_loci":
+        Z = np.empty(n1 * n2)
+        Q = np.empty(n1 * n2)
+        kf = _gain_matrix(view, ch, K1, K2).reshape(n1 * n2, view.m)
+        Lt = np.moveaxis(Lw, 2, 0)                                 # (N, m, m)
+        step = max(1, _nyquist_chunks(n1 * n2, omega.size) // max(1, view.m))
+        for lo in range(0, n1 * n2, step):
+            kk = kf[lo:lo + step]                                   # (p, m)
+            turns, q = _loci_turns(kk, Lt, omega)
+            Z[lo:lo + step] = P - turns + q / 2
+            Q[lo:lo + step] = q
+        stable = ((np.rint(Z) == 0) & (Q == r0)).reshape(n1, n2)
+        x, y = _edge_points(stable, g1, g2)
+        return [MethodDomain("characteristic_loci", stable, x, y, np.full(x.size, np.nan),
+                             time.perf_counter() - t0,
+                             "Nyquist count of the eigenvalue loci λᵢ(diag(k)L(jω)) round −1, "
+                             "tracked in frequency (paper 2, eq. 13)" + caveat)]
+
+    if name == "loop_at_a_time":
+        out = []
+        for c_idx, o_idx, gc, go, axis in ((ch[0], ch[1], g1, g2, 0), (ch[1], ch[0], g2, g1, 1)):
+            stable_co, bc, bo, bw = _loop_at_a_time(view, c_idx, o_idx, gc, go, omega, Lw, P, r0)
+            stable = stable_co if axis == 0 else stable_co.T
+            if axis == 0:
+                bx, by = bc, bo
+            else:
+                bx, by = bo, bc
+            out.append(MethodDomain(
+                f"loop_at_a_time[{view.names[c_idx]}]", stable, bx, by, bw,
+                time.perf_counter() - t0,
+                f"loop broken at {view.names[c_idx]!r}, {view.names[o_idx]!r} closed: "
+                "two-step Nyquist count; boundary where k·L_eff(jω) passes through −1 "
+                "(paper 2, eq. 7)" + caveat))
+            t0 = time.perf_counter()
+        return out
+    raise LoopError(f"unknown method {name!r}")  # pragma: no cover - validated earlier
+    return [MethodDomain(name, np.zeros((n1, n2), bool), nan, nan, nan, 0.0)]
+
+
+def _wrap(x: np.ndarray) -> np.ndarray:
+    return (x + math.pi) % (2 * math.pi) - math.pi
+
+
+def _method_grid(omega: np.ndarray, Lw: np.ndarray, coef: np.ndarray,
+                 rel: float = 2e-3) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The sweep's frequency grid thinned to a relative spacing of at least ``rel``."""
+    keep = np.zeros(omega.size, bool)
+    last = -np.inf
+    lw = np.log(omega)
+    for i, x in enumerate(lw):
+        if x - last >= rel:
+            keep[i] = True
+            last = x
+    keep[-1] = True
+    return omega[keep], Lw[:, :, keep], coef[:, keep]
+
+
+def _loci_turns(kk: np.ndarray, Lt: np.ndarray,
+                omega: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Total phase change (units of π) of 1 + λᵢ(diag(k) L(jω)) over the loci, tracked in ω.
+
+    Each eigenvalue is followed continuously from one frequency to the next
+    (the pairing that moves the eigenvalues least); returns also the pole
+    order ``q`` at ω → 0 of ``Π(1 + λᵢ)``.
+    """
+    p, m = kk.shape
+    N = Lt.shape[0]
+    with np.errstate(all="ignore"):
+        if m == 2:
+            tr = kk[:, None, 0] * Lt[None, :, 0, 0] + kk[:, None, 1] * Lt[None, :, 1, 1]
+            det = (kk[:, 0] * kk[:, 1])[:, None] * (Lt[:, 0, 0] * Lt[:, 1, 1]
+                                                     - Lt[:, 0, 1] * Lt[:, 1, 0])[None, :]
+            root = np.sqrt(tr * tr / 4 - det)
+            f1 = 1.0 + tr / 2 + root                                  # 1 + λ (raw order)
+            f2 = 1.0 + tr / 2 - root
+            d_same = np.abs(f1[:, 1:] - f1[:, :-1]) + np.abs(f2[:, 1:] - f2[:, :-1])
+            d_swap = np.abs(f2[:, 1:] - f1[:, :-1]) + np.abs(f1[:, 1:] - f2[:, :-1])
+            swap = d_swap < d_same
+            p1, p2 = np.angle(f1), np.angle(f2)
+            inc = np.where(swap, _wrap(p2[:, 1:] - p1[:, :-1]) + _wrap(p1[:, 1:] - p2[:, :-1]),
+                           _wrap(p1[:, 1:] - p1[:, :-1]) + _wrap(p2[:, 1:] - p2[:, :-1]))
+            turns = np.nansum(inc, axis=1) / math.pi
+            _, q = _winding(f1 * f2, omega)
+            return turns, q
+        M = kk[:, None, :, None] * Lt[None]                             # (p, N, m, m)
+        lam = np.linalg.eigvals(M)
+        turns = np.zeros(p)
+        prev = lam[:, 0, :]
+        rows = np.arange(p)
+        for i in range(1, N):                                           # greedy tracking
+            cur = lam[:, i, :]
+            new = np.empty_like(cur)
+            free = np.ones(cur.shape, bool)
+            for j in range(m):
+                dist = np.where(free, np.abs(cur - prev[:, j:j + 1]), np.inf)
+                best = np.argmin(dist, axis=1)
+                new[:, j] = cur[rows, best]
+                free[rows, best] = False
+            turns += np.nansum(np.angle((1.0 + new) / (1.0 + prev)), axis=1) / math.pi
+            prev = new
+        _, q = _winding(np.prod(1.0 + lam, axis=2), omega)
+        return turns, q
+
+
+def _loop_at_a_time(view: _LoopView, c: int, o: int, gc: np.ndarray, go: np.ndarray,
+                    omega: np.ndarray, Lw: np.ndarray, P: int,
+                    r0: int) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """Loop broken at channel ``c`` with the others closed (``o`` at gain ``go``, rest at 1).
+
+    Returns the mask ``[i_c, i_o]`` and the boundary points (k_c, k_o, ω).
+    """
+    m = view.m
+    rest = [i for i in range(m) if i not in (c,)]
+    Lt = np.moveaxis(Lw, 2, 0)                                       # (N, m, m)
+    L_cc = Lt[:, c, c]
+    L_cO = Lt[:, c, :][:, rest]                                      # (N, r)
+    L_Oc = Lt[:, :, c][:, rest]
+    L_OO = Lt[:, rest][:, :, rest]                                   # (N, r, r)
+    pos_o = rest.index(o)
+    nc, no = gc.size, go.size
+    mask = np.zeros((nc, no), bool)
+    bc, bo, bw = [], [], []
+    r = len(rest)
+    for j, k_o in enumerate(go):
+        kO = np.ones(r)
+        kO[pos_o] = k_o
+        M_in = np.eye(r)[None] + kO[None, :, None] * L_OO             # I + K_O L_OO
+        with np.errstate(all="ignore"):
+            F_in = np.linalg.det(M_in) if r > 1 else M_in[:, 0, 0]
+            X = np.linalg.solve(M_in, (kO[None, :] * L_Oc)[:, :, None])[:, :, 0]
+            L_eff = L_cc - np.einsum("Nr,Nr->N", L_cO, X)             # paper 2, eq. 7
+        t_in, q_in = _winding(F_in, omega)
+        Z_in = P - t_in + q_in / 2
+        F_out = 1.0 + gc[:, None] * L_eff[None, :]
+        t_out, q_out = _winding(F_out, omega)
+        Z = Z_in - t_out + q_out / 2
+        mask[:, j] = (np.rint(Z) == 0) & (q_in + q_out == r0)
+        # crossings of the real axis: k_c = −1 / L_eff(jω*)
+        im = L_eff.imag
+        with np.errstate(all="ignore"):
+            idx = np.nonzero(np.isfinite(im[:-1]) & np.isfinite(im[1:]) &
+                             (np.sign(im[:-1]) * np.sign(im[1:]) < 0))[0]
+            t = im[idx] / (im[idx] - im[idx + 1])
+            re = L_eff.real[idx] + t * (L_eff.real[idx + 1] - L_eff.real[idx])
+            kc = -1.0 / re
+            wc = omega[idx] + t * (omega[idx + 1] - omega[idx])
+        ends = [(0, 0.0)] + ([(omega.size - 1, omega[-1])] if view.dt is not None else [])
+        for e, w_e in ends:
+            z = L_eff[e]
+            if np.isfinite(z) and z != 0 and abs(z.imag) <= 1e-6 * abs(z):
+                kc = np.append(kc, -1.0 / z.real)
+                wc = np.append(wc, w_e)
+        keep = np.isfinite(kc) & (kc >= gc[0]) & (kc <= gc[-1])
+        bc.append(kc[keep])
+        bo.append(np.full(int(keep.sum()), k_o))
+        bw.append(wc[keep])
+    return mask, np.concatenate(bc), np.concatenate(bo), np.concatenate(bw)
