@@ -110,7 +110,7 @@ PAPER1_XI_OFFSET = 1
 def paper_h(column: Sequence[float], failed_index: int, n: int) -> np.ndarray:
     """A full printed H: identity, the failed surface's row zero, one printed column.
 
-    >>> paper_h(PAPER1["H2_stabilizer_column"], 2, 8)[4, 2]
+    >>> float(paper_h(PAPER1["H2_stabilizer_column"], 2, 8)[4, 2])
     0.2501
     """
     H = np.eye(n)
@@ -956,7 +956,7 @@ def _table_cell(x: Cell) -> Cell:
 def format_cell(x: Cell) -> str:
     """How a table cell is shown: 5 significant digits, ``yes``/``no``, ``—`` for None.
 
-    >>> [format_cell(v) for v in (15.391532, 0.0, 2.3e-16, True, None, float("inf"), 3)]
+    >>> [format_cell(v) for v in (15.391532, 0.0, 2.3176e-16, True, None, float("inf"), 3)]
     ['15.392', '0', '2.3176e-16', 'yes', '—', 'inf', '3']
     """
     if x is None:
