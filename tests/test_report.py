@@ -277,7 +277,9 @@ def test_paper1_values_as_printed(demo: dict[str, Any]) -> None:
     p = demo["json"]["sections"]["reconfiguration"]["paper"]
     assert p["mu"] == [15.392, 12.753, 2.5912, 1.93e-16, 5.07e-17]
     assert p["eps"] == [4.06e-18, 5.66e-4, 1.1e-3, 1.34e-2, 1.34e-2]
-    assert p["selected_xi"] == 2 and p["selected_mu"] == 2.5912 and p["xi_offset"] == 1
+    assert p["selected_xi"] == 2 and p["selected_mu"] == 2.5912
+    # the paper's ξ = 0 is the pseudo-inverse (our 0); its numbering then skips σ₆ (our ξ = 1)
+    assert p["our_xi"] == [0, 2, 3, 4, 5]
     assert p["H0_stabilizer_column"] == [0.3751, 0.3751, 0, 0, 10.877, 10.877, 0, 0]
     assert p["H2_stabilizer_column"] == [1.6988, 1.6988, 0, 0, 0.2501, 0.2501, -0.6395, -0.6395]
 
@@ -287,14 +289,15 @@ def test_paper1_agreement_stated_in_report(demo: dict[str, Any]) -> None:
     sec = demo["json"]["sections"]["reconfiguration"]
     d, p = sec["data"], sec["paper"]
     for pxi, (pmu, peps) in enumerate(zip(p["mu"], p["eps"], strict=True)):
-        ours = pxi + p["xi_offset"]
+        ours = p["our_xi"][pxi]
         if pmu > 1e-3:   # printed to 5 significant digits
             assert abs(d["mu"][ours] - pmu) <= 5e-4 * pmu
         else:            # the paper's 1e-16 values are rounding noise, like ours
             assert d["mu"][ours] < 1e-14
         if peps > 1e-10:  # printed ε is 100× smaller than the true residual (to 2-3 digits)
             assert d["eps"][ours] / peps == pytest.approx(100, rel=0.03)
-    assert d["selected_xi"] == p["selected_xi"] + p["xi_offset"]
+    assert d["selected_xi"] == p["our_xi"][p["selected_xi"]] == 3
+    assert d["duplicate_of"][1] == 0        # the step the paper's numbering skips
     assert d["H0_max_abs_diff_vs_paper"] <= 5e-4       # 10.877: half a unit of the 3rd decimal
     assert d["H_selected_max_abs_diff_vs_paper"] <= 5e-5  # 4 decimals printed
     assert d["aileron_reduction"] > 40                    # "more than 40 times"

@@ -102,9 +102,10 @@ PAPER1: dict[str, Any] = {
     "pseudo_inverse_aileron_claim": "about three times the ailerons' limits (in Fig. 2)",
 }
 
-#: The paper numbers its steps from rank 5: ΔB does not excite the smallest non-zero singular
-#: value σ₆ of B_f, so our ξ = 1 repeats ξ = 0 and the paper's ξ = p is our ξ = p + 1.
-PAPER1_XI_OFFSET = 1
+#: aeroftc's ξ of each column of the paper's Table 1.  ΔB does not excite the smallest non-zero
+#: singular value σ₆ of B_f, so our ξ = 1 repeats ξ = 0 (the pseudo-inverse, the paper's ξ = 0)
+#: and the paper's ξ = p ≥ 1 is our ξ = p + 1 (its numbering skips σ₆).
+PAPER1_OUR_XI = (0, 2, 3, 4, 5)
 
 
 def paper_h(column: Sequence[float], failed_index: int, n: int) -> np.ndarray:
@@ -350,8 +351,8 @@ def _reconfiguration_section(inp: DemoInput) -> Section:
             note.append("selected")
         row: list[Cell] = [s.xi, s.mu, s.eps, s.admissible, s.within_limits, "; ".join(note)]
         if paper:
-            p = s.xi - PAPER1_XI_OFFSET
-            inside = 0 <= p < len(PAPER1["xi"])
+            inside = s.xi in PAPER1_OUR_XI
+            p = PAPER1_OUR_XI.index(s.xi) if inside else -1
             row[1:1] = [p if inside else None]
             row[3:3] = [PAPER1["mu"][p] if inside else None]
             row[5:5] = [PAPER1["eps"][p] if inside else None,
@@ -413,7 +414,6 @@ def _reconfiguration_section(inp: DemoInput) -> Section:
     if paper:
         k_stab = list(rec.surfaces).index("stabilizer")
         n = len(rec.surfaces)
-        p_sel = sel.xi - PAPER1_XI_OFFSET if sel is not None else None
         H0_paper = paper_h(PAPER1["H0_stabilizer_column"], k_stab, n)
         H2_paper = paper_h(PAPER1["H2_stabilizer_column"], k_stab, n)
         H0, Hs = pinv.H, sel.H if sel is not None else np.full((n, n), np.nan)
@@ -462,15 +462,16 @@ def _reconfiguration_section(inp: DemoInput) -> Section:
                                      ("quantity", "paper 1", "aeroftc", "comment"),
                                      tuple(cmp_rows)))
         paper_dict = dict(PAPER1)
-        paper_dict["xi_offset"] = PAPER1_XI_OFFSET
+        paper_dict["our_xi"] = list(PAPER1_OUR_XI)
         data["H0_max_abs_diff_vs_paper"] = h0_diff
         data["H_selected_max_abs_diff_vs_paper"] = h2_diff
         data["aileron_reduction"] = reduction
         notes += [
             "ξ numbering: B_f has numerical rank 6, but ΔB does not excite its smallest non-zero "
             "singular value σ₆, so dropping it changes nothing (our ξ = 1 is the same law as "
-            "ξ = 0). The paper counts from rank 5: its ξ = p is our ξ = p + 1, and its selected "
-            f"ξ = {PAPER1['selected_xi']} is our ξ = {p_sel + PAPER1_XI_OFFSET if sel else '—'}.",
+            "ξ = 0). The paper's numbering skips σ₆: its ξ = p ≥ 1 is our ξ = p + 1, and its "
+            f"selected ξ = {PAPER1['selected_xi']} is our ξ = "
+            f"{PAPER1_OUR_XI[PAPER1['selected_xi']]}.",
             "Error ε: the paper's printed ε column is 100× smaller than the true residual "
             "‖B − B_f H‖_F in every row (e.g. 1.1e-3 printed, 0.110 here). Eq. 27 as printed "
             "uses B where ΔB is meant; ‖L_drop ΔB‖_F is what equals the true residual.",
