@@ -172,7 +172,7 @@ def allocate(
         ``wls``: preferred deflection; default 0.
     u0 : array_like, shape (n,), optional
         ``wls``: starting point (clipped into the box), e.g. the previous step's
-        solution; default 0 clipped into the box.
+        solution; default the unconstrained optimum clipped into the box.
     max_iter : int, default 100
         ``wls``: iteration cap per command.
 
@@ -224,19 +224,24 @@ def allocate(
                                        "strictly convex); got " + str(Wu.tolist()))
         Ud = np.zeros(n) if ud is None else finite_vector(ud, "ud", error=ReconfigurationError,
                                                           size=n)
-        start = np.zeros(n) if u0 is None else finite_vector(u0, "u0",
-                                                             error=ReconfigurationError, size=n)
+        start = None if u0 is None else finite_vector(u0, "u0", error=ReconfigurationError,
+                                                      size=n)
         sg = np.sqrt(g)
         A = np.vstack([sg * Wv[:, None] * Bm, np.diag(Wu)])
         AtA = A.T @ A
         # Aᵀb for every command at once: b_k = [√γ W_v v_k; W_u u_d]
         Atb_all = (V * (g * Wv**2)) @ Bm + Wu**2 * Ud
-        u_start = np.clip(start, lo, hi)
-        ws0 = np.where(u_start <= lo, -1, np.where(u_start >= hi, 1, 0))
-        ws0[lo == hi] = -1
+        if start is None:
+            # start at the unconstrained optimum clipped into the box, its clipped surfaces
+            # in the working set: usually most of the final active set (few iterations)
+            starts = np.clip(np.linalg.solve(AtA, Atb_all.T).T, lo, hi)
+        else:
+            starts = np.broadcast_to(np.clip(start, lo, hi), (N, n))
         for k in range(N):
-            U[k], _, iters[k] = _wls_one(AtA, Atb_all[k], lo, hi, u_start.copy(), ws0.copy(),
-                                         int(max_iter))
+            u_start = starts[k].copy()
+            ws0 = np.where(u_start <= lo, -1, np.where(u_start >= hi, 1, 0))
+            ws0[lo == hi] = -1
+            U[k], _, iters[k] = _wls_one(AtA, Atb_all[k], lo, hi, u_start, ws0, int(max_iter))
         U = np.clip(U, lo, hi)
     ach = U @ Bm.T
     res = np.linalg.norm(ach - V, axis=1)

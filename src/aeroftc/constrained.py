@@ -49,8 +49,10 @@ from .reconfiguration import (
 
 __all__ = ["ConstrainedReconfiguration", "reconfigure_within_limits", "failure_envelope"]
 
-#: Default QP back-end order: the first one installed is used.
+#: Default QP back-end order: the first one installed is used (reversed above
+#: :data:`ACTIVE_SET_MAX_VARIABLES` QP variables); the next is tried if one fails.
 DEFAULT_SOLVERS = ("daqp", "clarabel")
+ACTIVE_SET_MAX_VARIABLES = 200
 
 
 @dataclass(frozen=True)
@@ -217,7 +219,10 @@ def _solve_qp(P: np.ndarray, q: np.ndarray, G: np.ndarray, h: np.ndarray, lb: np
 
     avail = qpsolvers.available_solvers
     if solver is None:
-        order = [s for s in DEFAULT_SOLVERS if s in avail]
+        # active-set DAQP is fastest and most accurate on small QPs; with hundreds of
+        # variables (half of them at a bound) Clarabel's interior point wins (benchmark)
+        pref = DEFAULT_SOLVERS if q.size <= ACTIVE_SET_MAX_VARIABLES else DEFAULT_SOLVERS[::-1]
+        order = [s for s in pref if s in avail]
         if not order:
             raise ReconfigurationError(f"no QP back-end among {DEFAULT_SOLVERS} is installed; "
                                        "install one with `pip install daqp` or `pip install "
@@ -285,7 +290,9 @@ def reconfigure_within_limits(
     weights : array_like, shape (m,), optional
         Row weights ``W = diag(weights)`` of the error ``‖W(B − B_f H)‖_F``.
     solver : str, optional
-        qpsolvers back-end; default the first installed of ``daqp``, ``clarabel``.
+        qpsolvers back-end; default DAQP (active set) for up to 200 QP variables
+        (``2 n²``, 8 surfaces: 112), Clarabel (interior point) above, each
+        falling back to the other.
     regularization : float, default 1e-9
         Relative ridge ``ρ / ‖W B_f‖₂²`` that makes the optimum unique.  It moves
         the squared error by at most ``ρ ‖H‖_F²``.
