@@ -1005,7 +1005,7 @@ table{border-collapse:collapse;margin:.6em 0 1.2em;font-size:.88em;display:block
  overflow-x:auto;max-width:100%}
 th,td{border:1px solid #d0d7de;padding:.22em .5em;text-align:right;white-space:nowrap}
 th{background:#f0f3f6;text-align:center;white-space:normal;min-width:4em}td:first-child,th:first-child{text-align:left}
-td.text{text-align:left;white-space:normal;min-width:14em}tr:nth-child(even) td{background:#fafbfc}
+td.text{text-align:left;white-space:normal;min-width:14em}td.str{text-align:left}tr:nth-child(even) td{background:#fafbfc}
 td.paper,th.paper{background:#fff8e6 !important}
 caption{caption-side:top;text-align:left;color:#424a53;padding:.3em 0;max-width:60em;
  white-space:normal}
@@ -1032,8 +1032,8 @@ def _table_html(sec_id: str, t: ReportTable) -> str:
             cls = []
             if i in paper_cols:
                 cls.append("paper")
-            if isinstance(v, str) and len(v) > 24:
-                cls.append("text")
+            if isinstance(v, str):
+                cls.append("text" if len(v) > 24 else "str")
             attr = f' class="{" ".join(cls)}"' if cls else ""
             cells.append(f"<td{attr}>{html.escape(format_cell(v))}</td>")
         body.append("<tr>" + "".join(cells) + "</tr>")
