@@ -1140,19 +1140,22 @@ def _run_group(model: Aircraft, plant: _Plant, cases: list[_Case], dt: float,
     Hs = np.stack([np.eye(n) if c.H is None else c.H for c in cases])  # (S, n, n)
 
     if not closed and not use_alloc:
-        demand[:] = np.einsum("sij,skj->ski", Hs, pilot)
+        demand[:] = np.matmul(pilot, Hs.transpose(0, 2, 1))
         W[:] = np.clip(demand, lo, hi)
         if step_room is not None:
-            prev = np.zeros((S, n))                              # ideal: last held input
-            dl = np.zeros((S, nl))                               # lagged actuator states
+            # the actuators do not depend on x: run their own recursion first.  ref is the
+            # last held input (ideal) or the lag state (exact: δ+ = a δ + (1 − a) w)
+            a = np.zeros(n)
+            a[lag] = plant.decay
+            b = 1.0 - a
+            pos = W.copy()
+            ref = np.zeros((S, n))
+            mx, mn = np.maximum, np.minimum
             for k in range(N):
-                ref = prev.copy()
-                ref[:, lag] = dl
-                w = np.clip(W[:, k], ref - step_room, ref + step_room)
-                rate_hit[:, k] = np.abs(w - W[:, k]) > _RATE_TOL * (1.0 + np.abs(w))
+                w = mn(mx(pos[:, k], ref - step_room), ref + step_room)
                 W[:, k] = w
-                prev = w
-                dl = plant.decay * dl + (1.0 - plant.decay) * w[:, lag]
+                ref = a * ref + b * w
+            rate_hit[:] = np.abs(W - pos) > _RATE_TOL * (1.0 + np.abs(W))
         _propagate(plant.Phi, plant.Gam, Z, W)
     else:
         # feedback (padded to a common controller order across the batch).  The loop
@@ -1188,7 +1191,7 @@ def _run_group(model: Aircraft, plant: _Plant, cases: list[_Case], dt: float,
         B1[:nz] = plant.Gam
         B1[nz:nz + n] = np.eye(n)
         Gf = G[:, :n]                                         # u_fb = -Gf v
-        Hp = np.einsum("sij,skj->ski", Hs, pilot)             # H u_pilot, all steps
+        Hp = np.matmul(pilot, Hs.transpose(0, 2, 1))          # H u_pilot, all steps
         Gd = np.matmul(Hs, Gf)                                # H Gf
         V = np.zeros((S, N, nv))
         v = np.zeros((S, nv))
@@ -1219,9 +1222,9 @@ def _run_group(model: Aircraft, plant: _Plant, cases: list[_Case], dt: float,
             else:
                 v = np.matmul(A1, v[:, :, None])[:, :, 0] + w @ B1.T
         Z[:] = V[:, :, :nz]
-        fb[:] = -np.einsum("sij,skj->ski", Gf, V)
+        fb[:] = -np.matmul(V, Gf.transpose(0, 2, 1))
         if not use_alloc:
-            demand[:] = Hp - np.einsum("sij,skj->ski", Gd, V)
+            demand[:] = Hp - np.matmul(V, Gd.transpose(0, 2, 1))
     out = []
     for s in range(S):
         defl = W[s].copy()
@@ -1278,41 +1281,44 @@ def _allocate(case: _Case, u: np.ndarray, n: int) -> np.ndarray:
 
 def _limit_use(time: np.ndarray, demand: np.ndarray, rate_hit: np.ndarray, lo: np.ndarray,
                hi: np.ndarray, surfaces: Sequence[str], dt: float) -> tuple[LimitUse, ...]:
+    fin_h, fin_l = np.isfinite(hi), np.isfinite(lo)
+    tol_h = 1e-9 * np.maximum(1.0, np.where(fin_h, np.abs(hi), 1.0))
+    tol_l = 1e-9 * np.maximum(1.0, np.where(fin_l, np.abs(lo), 1.0))
+    over, under = demand > hi + tol_h, demand < lo - tol_l          # (N, n)
+    dmax, dmin = demand.max(axis=0), demand.min(axis=0)
+    # needed / available travel on the side demanded (inf past a limit of 0, 0 if unlimited)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        rh = np.where(fin_h & (hi > 0), np.maximum(dmax, 0.0) / np.where(hi > 0, hi, 1.0),
+                      np.where(fin_h & (dmax > hi + tol_h), np.inf, 0.0))
+        rl = np.where(fin_l & (lo < 0), np.maximum(-dmin, 0.0) / np.where(lo < 0, -lo, 1.0),
+                      np.where(fin_l & (dmin < lo - tol_l), np.inf, 0.0))
+    peak_ratio = np.maximum(rh, rl)
+    peak_demand = np.where(rh >= rl, dmax, dmin)
+    # sample k holds over [t_k, t_k + dt); the last sample (t_final) closes the run
+    on_time = (over | under)[:-1].sum(axis=0) * dt
+    rate_time = rate_hit[:-1].sum(axis=0) * dt
     out = []
     for j, name in enumerate(surfaces):
-        d = demand[:, j]
-        lw, h = float(lo[j]), float(hi[j])
-        tol_h = 1e-9 * max(1.0, abs(h) if math.isfinite(h) else 1.0)
-        tol_l = 1e-9 * max(1.0, abs(lw) if math.isfinite(lw) else 1.0)
-        over, under = d > h + tol_h, d < lw - tol_l
         intervals: list[tuple[float, float, str]] = []
-        for mask, side in ((over, "upper"), (under, "lower")):
+        for mask, side in ((over[:, j], "upper"), (under[:, j], "lower")):
             if not mask.any():
                 continue
             edges = np.diff(np.concatenate([[0], mask.astype(np.int8), [0]]))
             starts, ends = np.flatnonzero(edges == 1), np.flatnonzero(edges == -1)
-            # sample k holds over [t_k, t_k + dt); the last sample (t_final) closes the run
             intervals += [(float(time[a]), float(min(time[b - 1] + dt, time[-1])), side)
                           for a, b in zip(starts, ends, strict=True)]
         intervals.sort()
-        with np.errstate(divide="ignore", invalid="ignore"):
-            rh = np.where(d > 0, np.where(h > 0, d / h if math.isfinite(h) else 0.0,
-                                          np.where(d > tol_h, np.inf, 0.0)), 0.0)
-            rl = np.where(d < 0, np.where(lw < 0, d / lw if math.isfinite(lw) else 0.0,
-                                          np.where(d < -tol_l, np.inf, 0.0)), 0.0)
-        ratio = np.maximum(rh, rl)
-        kpk = int(np.argmax(ratio))
         out.append(LimitUse(
-            surface=name, lower_deg=lw, upper_deg=h,
-            time_on_limit_s=round(float((over | under)[:-1].sum() * dt), 12),
-            intervals=tuple(intervals),
-            time_rate_limited_s=round(float(rate_hit[:-1, j].sum() * dt), 12),
-            peak_ratio=float(ratio[kpk]), peak_demand_deg=float(d[kpk]),
-            max_demand_deg=float(d.max()), min_demand_deg=float(d.min())))
+            surface=name, lower_deg=float(lo[j]), upper_deg=float(hi[j]),
+            time_on_limit_s=round(float(on_time[j]), 12), intervals=tuple(intervals),
+            time_rate_limited_s=round(float(rate_time[j]), 12),
+            peak_ratio=float(peak_ratio[j]), peak_demand_deg=float(peak_demand[j]),
+            max_demand_deg=float(dmax[j]), min_demand_deg=float(dmin[j])))
     return tuple(out)
 
 
-def _resolve_case(model: Aircraft, sc: Scenario, time: np.ndarray) -> _Case:
+def _resolve_case(model: Aircraft, sc: Scenario, time: np.ndarray,
+                  laws: dict[tuple[bytes, str], np.ndarray] | None = None) -> _Case:
     failure = parse_failures(sc.failed, model.surfaces)  # type: ignore[arg-type]
     if sc.allocator is not None:
         if not callable(sc.allocator):
@@ -1321,6 +1327,11 @@ def _resolve_case(model: Aircraft, sc: Scenario, time: np.ndarray) -> _Case:
         if sc.law is not None and not (isinstance(sc.law, str) and sc.law == "none"):
             raise SimulationError("pass either H (a reconfiguration law) or allocator, not both")
         H = None
+    elif isinstance(sc.law, str) and laws is not None:       # one reconfigure per failure
+        key = (failure.effectiveness.tobytes(), sc.law.strip().lower())
+        if key not in laws:
+            laws[key] = resolve_law(model, failure, sc.law)
+        H = laws[key]
     else:
         H = resolve_law(model, failure, sc.law)
     if sc.controller is not None and not isinstance(sc.controller, ControlLaw):
@@ -1344,7 +1355,12 @@ def _finish(model: Aircraft, case: _Case, raw: dict[str, np.ndarray], time: np.n
             dt: float) -> SimulationResult:
     lo, hi = (np.asarray(v, float) for v in model.limits_deg)
     x, defl = raw["x"], raw["defl"]
-    y = x @ model.C.T + (defl * case.failure.effectiveness) @ model.D.T  # type: ignore[union-attr]
+    C, D = model.C, model.D
+    if C.shape == (x.shape[1],) * 2 and np.array_equal(C, np.eye(x.shape[1])) and \
+            not np.any(D):  # type: ignore[union-attr]
+        y = x                                          # y = x: share the array
+    else:
+        y = x @ C.T + (defl * case.failure.effectiveness) @ D.T  # type: ignore[union-attr]
     arrays = {k: np.ascontiguousarray(v) for k, v in
               (("x", x), ("y", y), ("pilot", raw["pilot"]), ("fb", raw["fb"]),
                ("demand", raw["demand"]), ("defl", defl))}
@@ -1419,7 +1435,8 @@ def simulate_many(
             raise SimulationError(f"simulate_many: {r!r} is not a Scenario; build them with "
                                   "aeroftc.Scenario(...) or aeroftc.scenarios(...)")
     time, h = _time_grid(t_final, dt)
-    cases = [_resolve_case(model, sc, time) for sc in runs]
+    law_cache: dict[tuple[bytes, str], np.ndarray] = {}
+    cases = [_resolve_case(model, sc, time, law_cache) for sc in runs]
     groups: dict[bytes, list[int]] = {}
     for i, c in enumerate(cases):
         groups.setdefault(c.failure.effectiveness.tobytes(), []).append(i)
