@@ -163,6 +163,14 @@ def _shade_limits(ax: object, lo: float, hi: float) -> None:
         ax.axhline(lo, color="C3", ls="--", lw=0.8)  # type: ignore[attr-defined]
 
 
+def _label_time_axes(axes: object, used: Sequence[int]) -> None:
+    """Time label and tick labels on the last used axis of each column."""
+    for j, k in enumerate(used):
+        ax = axes[k - 1][j]  # type: ignore[index]
+        ax.xaxis.set_tick_params(labelbottom=True)
+        ax.set_xlabel("t (s)", fontsize=8)
+
+
 def _state_label(name: str) -> str:
     unit = _UNITS.get(name, "")
     return f"{name} ({unit})" if unit else name
@@ -211,8 +219,7 @@ def plot_simulation(result: SimulationResult, *, states: Sequence[str] | None = 
                     ax.legend(fontsize=7, loc="best")
             ax.grid(True, alpha=0.3)
             ax.tick_params(labelsize=7)
-    for j in range(2):
-        axes[rows - 1][j].set_xlabel("t (s)", fontsize=8)  # type: ignore[index]
+    _label_time_axes(axes, [len(states), len(surfaces)])
     fig.suptitle(f"{result.model}: {result.label}", fontsize=10)
     return fig
 
@@ -260,12 +267,10 @@ def plot_simulation_comparison(
             ax.grid(True, alpha=0.3)
             ax.tick_params(labelsize=7)
     axes[0][0].legend(fontsize=7, loc="best")  # type: ignore[index]
-    axes[0][1].text(0.01, 0.97, "solid: actual, dashed: demand; red: beyond the limits",  # type: ignore
-                    transform=axes[0][1].transAxes, fontsize=7, va="top")  # type: ignore
-    for j in range(2):
-        axes[rows - 1][j].set_xlabel("t (s)", fontsize=8)  # type: ignore[index]
-    fig.suptitle(title or f"{results[0].model}: " + " / ".join(r.label for r in results),
-                 fontsize=10)
+    _label_time_axes(axes, [len(states), len(surfaces)])
+    head = title or f"{results[0].model}: " + " / ".join(r.label for r in results)
+    fig.suptitle(head + "\ndeflections: solid = actual, dashed = demand; red = beyond the limits",
+                 fontsize=9)
     return fig
 
 
