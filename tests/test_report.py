@@ -362,8 +362,12 @@ def test_terminal_summary(demo: dict[str, Any]) -> None:
 
 @pytest.fixture
 def small_report(monkeypatch: pytest.MonkeyPatch) -> report_mod.Report:
+    """Two sections, one figure; figure rendering replaced by fixed bytes (these tests are
+    about files, not pictures, and matplotlib rendering is the slow part)."""
     monkeypatch.setattr(report_mod, "SECTIONS", tuple(s for s in report_mod.SECTIONS
                                                       if s.id in ("model", "reconfiguration")))
+    monkeypatch.setattr(report_mod, "_figure_bytes",
+                        lambda fig, fmt: b"\x89PNG\r\n\x1a\n" if fmt == "png" else b"<svg/>")
     return report_mod.build_report()
 
 

@@ -229,7 +229,8 @@ def test_report_renders_in_chromium(chromium: str, report_dir: Path) -> None:
     assert state["remote"] == []            # self-contained: nothing loaded from elsewhere
     assert state["scripts"] == 0
     assert state["sections"] == len(meta["sections"])
-    assert state["tables"] == sum(len(s["tables"]) for s in meta["sections"].values())
+    assert state["tables"] == sum(t["show"] for s in meta["sections"].values()
+                                  for t in s["tables"].values())
     assert meta["title"] == state["title"]
     png = shot.read_bytes()
     assert png[:8] == b"\x89PNG\r\n\x1a\n" and len(png) > 20_000

@@ -271,7 +271,8 @@ class Report:
                 "title": s.title, "summary": s.summary, "skipped": s.skipped,
                 "seconds": s.seconds, "data": s.data, "paper": s.paper,
                 "notes": list(s.notes),
-                "tables": {t.name: {"caption": t.caption, "columns": list(t.columns),
+                "tables": {t.name: {"caption": t.caption, "show": t.show,
+                                    "columns": list(t.columns),
                                     "rows": [[_table_cell(v) for v in r] for r in t.rows]}
                            for t in s.tables},
                 "figures": [f"figures/{s.id}_{f.name}.png" for f in s.figures],
