@@ -85,7 +85,7 @@ def test_eps_max_and_eps_max_rel_equal_reconfigure() -> None:
     for i in range(len(cov)):
         _check_against_reconfigure(cov, i, eps_max=0.5)
     rel = coverage(AC, 2, eps_max_rel=0.25)
-    for i, fs in enumerate(rel.sets):
+    for i in range(len(rel)):
         lim = 0.25 * float(np.linalg.norm(AC.B - AC.B * (~rel.failed_mask[i])))
         assert rel.eps_limit[i] == pytest.approx(lim, rel=1e-14)
         _check_against_reconfigure(rel, i, eps_max=float(rel.eps_limit[i]))

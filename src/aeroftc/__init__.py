@@ -48,6 +48,7 @@ from .lti import StateSpaceData, frequency_response
 from .loop import Loop, lateral_example, load_loop, save_loop
 from .methods import closed_loop_poles
 from .regions import BoundaryCurve, MethodDomain, StabilityRegion, stability_region
+from .margins import DiskMargin, DiskMargins, disk_margins, mu_bounds, worst_case_loop
 
 from .report import Report, build_report, write_report
 
@@ -92,6 +93,11 @@ __all__ = [
     "Aircraft",
     "Coverage",
     "CoverageEntry",
+    "DiskMargin",
+    "DiskMargins",
+    "disk_margins",
+    "mu_bounds",
+    "worst_case_loop",
     "Failure",
     "FailureError",
     "LoopError",

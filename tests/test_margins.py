@@ -1,0 +1,236 @@
+"""Disk margins (Seiler, Packard & Gahinet, IEEE CSM 40(5), 2020 — "SPG" below).
+
+Evidence: SPG's published examples (SISO loop and the spinning satellite),
+python-control 0.10.2's ``disk_margins`` on the same frequency grid (SISO, where
+it runs without slycot), brute-force μ of small matrices (max over the phases
+of a unitary diagonal Q of ρ(M Q), which *is* μ for complex scalar blocks), and
+closed-loop poles of the loop with the reported worst perturbation inserted.
+"""
+
+from __future__ import annotations
+
+import math
+
+import control
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from aeroftc.errors import LoopError
+from aeroftc.loop import Loop, lateral_example
+from aeroftc.margins import (
+    disk_gain_range,
+    disk_margins,
+    disk_phase_margin,
+    mu_bounds,
+    worst_case_loop,
+)
+from aeroftc.methods import closed_loop_poles
+
+SISO = control.tf(25, [1, 10, 10, 10])          # SPG's SISO example
+
+
+def satellite(a: float = 10.0) -> Loop:
+    """SPG's spinning satellite (Doyle; Skogestad & Postlethwaite ex. 3.8), K = I."""
+    P = control.ss([[0, a], [-a, 0]], np.eye(2), [[1, a], [-a, 1]], np.zeros((2, 2)))
+    return Loop(P, np.eye(2), names=["x", "y"], output_names=["y1", "y2"])
+
+
+# --- published numbers ------------------------------------------------------------------
+def test_spg_siso_example() -> None:
+    # SPG 2020, SISO example: alpha = 0.46 at w0 = 1.94 rad/s, gains [0.63, 1.59]
+    # (printed to 2 digits; tolerance half a unit of the last digit, 0.012 for w0).
+    m = disk_margins(SISO).multiloop
+    assert m.alpha == pytest.approx(0.46, abs=0.005)
+    assert m.frequency == pytest.approx(1.94, abs=0.02)
+    assert m.gain_range[0] == pytest.approx(0.63, abs=0.005)
+    assert m.gain_range[1] == pytest.approx(1.59, abs=0.005)
+    # balanced disk: phase margin 2 atan(alpha/2) (SPG eq. 10 with sigma = 0)
+    assert m.phase_margin_deg == pytest.approx(math.degrees(2 * math.atan(m.alpha / 2)),
+                                               rel=1e-12)
+    # classical margins are looser than the disk ones (the disk is a subset)
+    gm, pm, _, _ = control.margin(SISO)
+    assert m.gain_range[1] < gm and m.phase_margin_deg < pm
+
+
+def test_spinning_satellite_loop_at_a_time_infinite_multiloop_small() -> None:
+    # SPG 2020, spinning satellite: each loop alone has alpha = 2 (gain margin [0, inf],
+    # phase margin 90 deg) while simultaneous perturbations of both channels destabilise
+    # at alpha = 0.0998 (gains [0.905, 1.105], phase 5.7 deg); at inputs and outputs
+    # together 0.0499 (the same numbers are used in RobustAndOptimalControl.jl's tests).
+    for at in ("input", "output"):
+        dm = disk_margins(satellite(), at=at)
+        for lat in dm.loop_at_a_time:
+            assert lat.alpha == pytest.approx(2.0, rel=1e-9)
+            assert lat.gain_range == (pytest.approx(0.0, abs=1e-9), math.inf)
+            assert lat.gain_margin_db == math.inf
+            assert lat.phase_margin_deg == pytest.approx(90.0, abs=1e-6)
+        m = dm.multiloop
+        assert m.alpha == pytest.approx(0.0998, abs=0.0001)
+        assert m.gain_range[0] == pytest.approx(0.905, abs=0.001)
+        assert m.gain_range[1] == pytest.approx(1.105, abs=0.001)
+        assert m.phase_margin_deg == pytest.approx(5.7, abs=0.05)
+        assert 0 <= m.gap <= 1e-9
+    both = disk_margins(satellite(), at="both").multiloop
+    assert both.alpha == pytest.approx(0.0499, abs=0.0001)
+    assert len(both.channels) == 4
+
+
+# --- python-control 0.10.2 on the same grid (SISO: no slycot needed) -------------------
+@pytest.mark.parametrize("skew", [0.0, 0.5, 1.0, -0.5])
+@pytest.mark.parametrize("L", [SISO, control.tf([2.0, 1.0], [1.0, 3.0, 2.0, 0.0]),
+                               control.tf([0.5], [1.0, 1.0]) * control.tf(*control.pade(0.3, 4))],
+                         ids=["spg", "integrator", "pade-delay"])
+def test_agrees_with_python_control(L, skew) -> None:
+    omega = np.logspace(-2, 2, 801)
+    DM, DGM, DPM = control.disk_margins(L, omega, skew=skew)
+    m = disk_margins(L, skew=skew, omega=omega).multiloop
+    assert m.alpha == pytest.approx(DM, rel=1e-10)
+    gmin_raw = (1 - 0.5 * DM * (1 - skew)) / (1 + 0.5 * DM * (1 + skew))
+    if gmin_raw > 0:
+        assert m.gain_margin_db == pytest.approx(DGM, rel=1e-9)
+    else:
+        # python-control takes 20 log10 min(1/gamma_min, gamma_max) with gamma_min < 0,
+        # gets nan and reports inf; the disk still bounds the gain increase by gamma_max.
+        assert DGM == math.inf
+        assert m.gain_margin_db == pytest.approx(20 * math.log10(m.gain_range[1]), rel=1e-12)
+    if math.isfinite(DPM):
+        assert m.phase_margin_deg == pytest.approx(DPM, rel=1e-9)
+    else:                       # python-control: inf when the disk holds the unit circle
+        assert m.phase_margin_deg == 180.0
+
+
+def test_agrees_with_python_control_discrete() -> None:
+    Ld = control.c2d(control.tf([2.0], [1.0, 3.0, 2.0]), 0.05)
+    omega = np.linspace(0.01, math.pi / 0.05, 500)
+    DM, DGM, DPM = control.disk_margins(Ld, omega)
+    m = disk_margins(Ld, omega=omega).multiloop
+    assert m.alpha == pytest.approx(DM, rel=1e-9)
+    assert m.phase_margin_deg == pytest.approx(DPM, rel=1e-9)
+
+
+# --- the disk ----------------------------------------------------------------------------
+@settings(max_examples=40, deadline=None)
+@given(alpha=st.floats(0.01, 1.9), skew=st.floats(-0.9, 0.9))
+def test_gain_and_phase_from_the_disk_boundary(alpha, skew) -> None:
+    # Sample the boundary of D(alpha, sigma) = {(1 + a d)/(1 - b d): |d| = alpha}:
+    # its real-axis extremes are the gain range, and the largest phase of a unit-modulus
+    # point inside the disk is the phase margin.
+    a, b = (1 - skew) / 2, (1 + skew) / 2
+    d = alpha * np.exp(1j * np.linspace(0, 2 * np.pi, 200001))
+    if b * alpha >= 1:
+        return
+    f = (1 + a * d) / (1 - b * d)
+    gmin, gmax = disk_gain_range(alpha, skew)
+    assert max(f.real.min(), 0.0) == pytest.approx(gmin, rel=1e-6, abs=1e-9)  # < 0: down to 0
+    assert f.real.max() == pytest.approx(gmax, rel=1e-6)
+    unit = np.abs(np.abs(f) - 1) < 2e-4
+    if unit.any():
+        assert np.abs(np.angle(f[unit], deg=True)).max() == pytest.approx(
+            disk_phase_margin(alpha, skew), abs=0.05)
+
+
+# --- mu bounds ---------------------------------------------------------------------------
+def _brute_mu(M: np.ndarray, n: int) -> float:
+    k = M.shape[0]
+    th = np.linspace(0, 2 * np.pi, n, endpoint=False)
+    grids = np.meshgrid(*([th] * (k - 1)), indexing="ij")
+    Q = np.exp(1j * np.stack([np.zeros_like(grids[0]), *grids], axis=-1)).reshape(-1, k)
+    return float(np.abs(np.linalg.eigvals(M[None] * Q[:, None, :])).max())
+
+
+complex_entries = st.tuples(st.floats(-3, 3), st.floats(-3, 3)).map(lambda z: complex(*z))
+
+
+@settings(max_examples=20, deadline=None)
+@given(st.lists(complex_entries, min_size=4, max_size=4))
+def test_mu_2x2_equals_brute_force(vals) -> None:
+    M = np.array(vals).reshape(2, 2)
+    b = mu_bounds(M)
+    brute = _brute_mu(M, 4096)     # phase grid 2pi/4096: relative error < 1e-6 or so
+    scale = max(np.abs(M).max(), 1e-3)
+    assert b.lower[0] <= b.upper[0] + 1e-12
+    assert b.upper[0] >= brute - 1e-9 * scale
+    assert b.upper[0] <= brute + 2e-4 * scale      # k <= 3: the D-scaling bound is mu
+    assert b.lower[0] >= brute - 2e-4 * scale
+    rho, sig = np.abs(np.linalg.eigvals(M)).max(), np.linalg.norm(M, 2)
+    assert rho - 1e-9 * scale <= b.upper[0] <= sig + 1e-9 * scale
+    if b.lower[0] > 1e-6:
+        D = np.diag(b.perturbation[0])
+        assert np.abs(np.linalg.det(np.eye(2) - M @ D)) < 1e-8
+        assert np.abs(b.perturbation[0]).max() == pytest.approx(1 / b.lower[0], rel=1e-9)
+
+
+@settings(max_examples=5, deadline=None)
+@given(st.lists(complex_entries, min_size=9, max_size=9))
+def test_mu_3x3_bounds_bracket_brute_force(vals) -> None:
+    M = np.array(vals).reshape(3, 3)
+    b = mu_bounds(M)
+    brute = _brute_mu(M, 128)
+    scale = max(np.abs(M).max(), 1e-3)
+    assert b.upper[0] >= brute - 1e-9 * scale
+    assert b.lower[0] <= b.upper[0] + 1e-12
+    assert b.upper[0] <= brute * 1.01 + 1e-6 * scale   # exact for 3 scalar blocks, grid 2.8 deg
+
+
+def test_mu_bounds_published_shape() -> None:
+    # sigma_max = 10 but mu = sqrt(|m12 m21|) = 1 for an off-diagonal 2x2
+    b = mu_bounds(np.array([[0.0, 10.0], [0.1, 0.0]]))
+    assert b.upper[0] == pytest.approx(1.0, rel=1e-9)
+    assert b.lower[0] == pytest.approx(1.0, rel=1e-9)
+
+
+# --- worst perturbation by closed-loop poles ---------------------------------------------
+@pytest.mark.parametrize("at", ["input", "output", "both"])
+def test_worst_perturbation_puts_poles_on_the_axis(at) -> None:
+    loop = satellite()
+    m = disk_margins(loop, at=at).multiloop
+    assert np.abs(m.perturbation).max() == pytest.approx(m.alpha_upper, rel=1e-9)
+    poles = closed_loop_poles(worst_case_loop(loop, m))
+    i = np.argmin(np.abs(poles - 1j * m.frequency))
+    assert abs(poles[i] - 1j * m.frequency) < 1e-6 * max(1.0, m.frequency)
+
+
+def test_lateral_example_multiloop_below_each_loop_and_certified() -> None:
+    loop = lateral_example()
+    dm = disk_margins(loop)
+    m = dm.multiloop
+    assert m.alpha <= min(x.alpha for x in dm.loop_at_a_time) + 1e-9
+    assert 0 <= m.gap <= 1e-6 * m.alpha
+    poles = closed_loop_poles(worst_case_loop(loop, m))      # delays by Pade order 8
+    assert np.min(np.abs(poles - 1j * m.frequency)) < 1e-6 * m.frequency
+    # output cut: the unused outputs (omega_y, gamma) are not fed back: alpha = 2 exactly
+    out = disk_margins(loop, at="output")
+    alphas = {x.channels[0]: x.alpha for x in out.loop_at_a_time}
+    assert alphas["omega_y"] == pytest.approx(2.0) and alphas["gamma"] == pytest.approx(2.0)
+    assert out.loop_at_a_time[1].gain_range[1] == math.inf
+
+
+def test_unstable_loop_has_zero_margins() -> None:
+    dm = disk_margins(control.tf([1.0], [1.0, -1.0]) * 0.5)     # pole at +0.5 closed
+    assert not dm.stable
+    assert dm.multiloop.alpha == 0.0 and dm.loop_at_a_time[0].alpha == 0.0
+
+
+def test_result_exports() -> None:
+    import json
+
+    dm = disk_margins(satellite())
+    d = json.loads(json.dumps(dm.to_dict(), allow_nan=False))
+    assert d["multiloop"]["alpha"] == pytest.approx(0.0998, abs=1e-4)
+    assert d["loop_at_a_time"][0]["gain_range"][1] is None
+    assert len(dm.rows()) == 3
+
+
+@pytest.mark.parametrize("kw, match", [({"at": "middle"}, "at is"),
+                                       ({"skew": float("nan")}, "skew"),
+                                       ({"omega": [-1.0, 1.0]}, "omega")])
+def test_bad_arguments(kw, match) -> None:
+    with pytest.raises(LoopError, match=match):
+        disk_margins(SISO, **kw)
+
+
+def test_non_square_loop_transfer_rejected() -> None:
+    with pytest.raises(LoopError, match="square"):
+        disk_margins(np.ones((2, 1)))
