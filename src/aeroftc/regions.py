@@ -1005,8 +1005,9 @@ def stability_region(
         region_points=np.column_stack([g1[reps[:, 0]], g2[reps[:, 1]]]),
         region_stable=region_stable, omega=sw.omega, methods={},
         discrete=view.dt is not None, seconds=seconds, unresolved=unresolved, _points=allpts)
+    mgrid = _method_grid(view, sw) if methods else None
     for mname in methods:
-        for dom in _run_method(mname, view, ch, g1, g2, sw):
+        for dom in _run_method(mname, view, ch, g1, g2, mgrid):
             region.methods[dom.method] = dom
     return region
 
@@ -1087,11 +1088,12 @@ def _gain_matrix(view: _LoopView, ch: tuple[int, int], G1: np.ndarray,
 
 
 def _run_method(name: str, view: _LoopView, ch: tuple[int, int], g1: np.ndarray,
-                g2: np.ndarray, sw: _Sweep) -> list[MethodDomain]:
+                g2: np.ndarray, mgrid: Any) -> list[MethodDomain]:
     t0 = time.perf_counter()
     n1, n2 = g1.size, g2.size
     K1, K2 = np.meshgrid(g1, g2, indexing="ij")
-    omega, Lw, coef = _method_grid(sw.omega, sw.Lw, sw.coef)
+    omega, Lw = mgrid
+    coef = bilinear_coefficients(Lw, ch)
     P, r0, on_axis = _pole_counts(view)
     caveat = " (open-loop poles on the stability boundary away from s = 0: counts unreliable)" \
         if on_axis else ""
@@ -1173,18 +1175,25 @@ def _wrap(x: np.ndarray) -> np.ndarray:
     return (x + math.pi) % (2 * math.pi) - math.pi
 
 
-def _method_grid(omega: np.ndarray, Lw: np.ndarray, coef: np.ndarray,
-                 rel: float = 2e-3) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """The sweep's frequency grid thinned to a relative spacing of at least ``rel``."""
+def _method_grid(view: _LoopView, sw: _Sweep,
+                 rel: float = 2e-3) -> tuple[np.ndarray, np.ndarray]:
+    """The frequency grid of the Nyquist counts, and the loop on it.
+
+    The sweep's grid thinned to a relative spacing of at least ``rel`` and
+    extended three decades downwards, so that slow closed-loop poles (near
+    ``s = 0`` but not on the boundary) leave the low-frequency phase constant.
+    """
+    low = np.geomspace(sw.omega[0] * 1e-3, sw.omega[0], 301)[:-1]
+    omega = np.concatenate([low, sw.omega])
     keep = np.zeros(omega.size, bool)
     last = -np.inf
-    lw = np.log(omega)
-    for i, x in enumerate(lw):
+    for i, x in enumerate(np.log(omega)):
         if x - last >= rel:
             keep[i] = True
             last = x
     keep[-1] = True
-    return omega[keep], Lw[:, :, keep], coef[:, keep]
+    Lw = np.concatenate([view.fr(low), sw.Lw], axis=2)
+    return omega[keep], Lw[:, :, keep]
 
 
 def _loci_turns(kk: np.ndarray, Lt: np.ndarray,
