@@ -699,7 +699,7 @@ def _front_section(inp: DemoInput) -> Section:
                             plots.plot_front(front, rec, laws=extra))]
     sel = rec.selected
     summ = (f"at the selected law's power the front's error is "
-            f"{front.at_power(sel.mu).eps:.4g} (paper's law {sel.eps:.4g})" if sel else
+            f"{front.at_power(sel.mu).eps:.4g} (truncated law ξ = {sel.xi}: {sel.eps:.4g})" if sel else
             "no admissible law")
     return Section(
         id="front", title="Beyond paper 1: the power–error front and the law inside the limits",
