@@ -98,7 +98,7 @@ def main() -> None:
         t["scipy SLSQP (same QP)"] = time.perf_counter() - t0   # one run: it takes seconds
         obj_slsqp = 0.5 * sol.x @ box["P"] @ sol.x + box["q"] @ sol.x
         print(f"\n{name}: {nv} QP variables, {box['h'].size} worst-case constraints; "
-              f"ε = {ref.eps:.6g} (DAQP)")
+              f"ε = {ref.eps:.6g} (default solver: {ref.solver})")
         obj_ours = _objective(box, ref)
         print(f"  QP objective: ours {obj_ours:.10g}, SLSQP {obj_slsqp:.10g} "
               f"(success={sol.success})")

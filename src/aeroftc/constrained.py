@@ -232,9 +232,16 @@ def _solve_qp(P: np.ndarray, q: np.ndarray, G: np.ndarray, h: np.ndarray, lb: np
             raise ReconfigurationError(f"solver {solver!r} is not an installed qpsolvers back-end; "
                                        f"installed: {', '.join(avail)}")
         order = [str(solver)]
+    attempts: list[tuple[str, dict[str, Any]]] = []
+    for s in order:
+        if s == "clarabel":
+            # tighter than Clarabel's 1e-8 defaults: ε² is the objective minus ‖WB‖², so a
+            # small ε needs a small absolute gap; retried at the defaults if not "Solved"
+            attempts.append((s, {"tol_feas": 1e-10, "tol_gap_abs": 1e-10, "tol_gap_rel": 1e-10}))
+        attempts.append((s, {}))
     tried = []
-    for chosen in order:
-        kw: dict[str, Any] = {}
+    for n_try, (chosen, kw) in enumerate(attempts):
+        last = n_try == len(attempts) - 1
         if chosen in ("clarabel", "osqp", "scs", "ecos", "piqp", "proxqp", "highs"):
             # sparse back-ends: pass CSC matrices (qpsolvers warns on dense ones)
             problem = qpsolvers.Problem(sp.csc_matrix(P), q, sp.csc_matrix(G) if G.size else None,
@@ -253,10 +260,10 @@ def _solve_qp(P: np.ndarray, q: np.ndarray, G: np.ndarray, h: np.ndarray, lb: np
         if info is not None and hasattr(info, "iterations"):
             iters = int(info.iterations)
         if sol.found and sol.x is not None and np.all(np.isfinite(sol.x)):
-            if accept(sol.x) or chosen == order[-1]:
+            if accept(sol.x) or last:
                 return sol.x, chosen, iters, "optimal"
             tried.append(f"{chosen}: outside the limits by more than its tolerance")
-        else:
+        elif not kw:
             tried.append(f"{chosen}: no solution" + (f" ({notes})" if notes else ""))
     return None, order[-1], None, "; ".join(tried)
 

@@ -281,15 +281,16 @@ def plot_front(front: object, rec: Reconfiguration | None = None, *,
     ``front`` is an :class:`aeroftc.ParetoFront`; ``rec`` (optional) the
     :class:`aeroftc.Reconfiguration` whose steps ``(ε(ξ), μ(ξ))`` are marked
     (they lie on or above the front); ``laws`` are extra ``(label, law)``
-    pairs with ``.mu`` and ``.eps`` (e.g. constrained optima).  Log–log axes;
-    values below 1e-9 of the largest (rounding zeros) are drawn at that floor.
+    pairs with ``.mu`` and ``.eps`` (e.g. constrained optima).  Error on a log
+    axis (errors below 1e-9 of ``‖ΔB‖_F``, rounding zeros, drawn at that floor),
+    power on a linear one.
     """
     if ax is None:
         fig, ax = new_figure()
     else:
         fig = ax.figure  # type: ignore[attr-defined]
     mu, eps = front.curve(400)  # type: ignore[attr-defined]
-    fm = 1e-9 * max(float(front.mu_pinv), 1e-300)  # type: ignore[attr-defined]
+    fm = 0.0
     fe = 1e-9 * max(float(front.eps_zero), 1e-300)  # type: ignore[attr-defined]
     ax.plot(np.maximum(eps, fe), np.maximum(mu, fm), "-", color="C0", lw=1.6,  # type: ignore
             label="front ε*(μ) (Tikhonov filter factors)")
@@ -307,9 +308,9 @@ def plot_front(front: object, rec: Reconfiguration | None = None, *,
         ax.plot([law.eps], [law.mu], marker="o^vD*"[k % 5], ls="none",  # type: ignore
                 color=f"C{(k + 4) % 10}", ms=7, label=label)
     ax.set_xscale("log")  # type: ignore[attr-defined]
-    ax.set_yscale("log")  # type: ignore[attr-defined]
     ax.set_xlabel("error ε = ‖B − B_f H‖_F")  # type: ignore[attr-defined]
     ax.set_ylabel("power μ = ‖K‖_F")  # type: ignore[attr-defined]
+    ax.set_ylim(bottom=0)  # type: ignore[attr-defined]
     ax.set_title(f"Power–error front: {front.model}, failed "  # type: ignore
                  f"{front.failure.label()}", fontsize=10)  # type: ignore[attr-defined]
     ax.legend(fontsize=7)  # type: ignore[attr-defined]
