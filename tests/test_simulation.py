@@ -283,6 +283,32 @@ def test_batch_equals_single_runs_and_shares_discretisations() -> None:
     json.dumps(batch.to_dict())
 
 
+def test_batch_with_rate_limits_and_lags_equals_single_runs() -> None:
+    ac = with_actuators(tau=np.array([0.05, 0.05, 0, 0.08, 0, 0, 0.1, 0.1]), rate=25.0)
+    law = ControlLaw([[-2.0]], measure=["omega_z"], channels=["elevator_left"], name="damper")
+    runs = aeroftc.scenarios(["stabilizer:step:-5@0.2", "elevator_right:doublet:8:0.5@0.1"],
+                             failures=[None, "stabilizer"], laws=["pinv"],
+                             controllers=[None, law])
+    batch = aeroftc.simulate_many(ac, runs, t_final=3.0)
+    assert any(r.use(s).time_rate_limited_s > 0 for r in batch for s in ac.surfaces)
+    for sc, r in zip(runs, batch, strict=True):
+        one = aeroftc.simulate(ac, sc.command, failed=sc.failed, H=sc.law,
+                               controller=sc.controller, t_final=3.0)
+        np.testing.assert_allclose(r.states, one.states, rtol=0,
+                                   atol=1e-10 * max(1.0, np.max(np.abs(one.states))))
+        np.testing.assert_allclose(r.deflection_deg, one.deflection_deg, atol=1e-10)
+        d = np.diff(r.deflection_deg, axis=0)
+        assert np.max(np.abs(d)) <= 25.0 * r.dt * (1 + 1e-9)
+    # the closed-loop stepping with a zero gain is the open-loop (precomputed-input) path
+    zero = ControlLaw([[0.0]], measure=["omega_z"], channels=["elevator_left"])
+    for c in ("stabilizer:step:-5@0.2", "elevator_right:doublet:8:0.5@0.1"):
+        a = aeroftc.simulate(ac, c, failed="stabilizer", H="pinv", t_final=3.0)
+        b = aeroftc.simulate(ac, c, failed="stabilizer", H="pinv", t_final=3.0, controller=zero)
+        np.testing.assert_allclose(a.states, b.states, rtol=0, atol=1e-10)
+        assert [(u.intervals, u.time_rate_limited_s) for u in a.limit_use] == \
+            [(u.intervals, u.time_rate_limited_s) for u in b.limit_use]
+
+
 # ---------------------------------------------------------------------------
 # paper 1, Fig. 2
 # ---------------------------------------------------------------------------

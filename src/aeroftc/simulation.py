@@ -1149,12 +1149,20 @@ def _run_group(model: Aircraft, plant: _Plant, cases: list[_Case], dt: float,
             a[lag] = plant.decay
             b = 1.0 - a
             pos = W.copy()
-            ref = np.zeros((S, n))
+            ref = np.zeros(n) if S == 1 else np.zeros((S, n))
             mx, mn = np.maximum, np.minimum
-            for k in range(N):
-                w = mn(mx(pos[:, k], ref - step_room), ref + step_room)
-                W[:, k] = w
-                ref = a * ref + b * w
+            Wv, Pv = (W[0], pos[0]) if S == 1 else (W.transpose(1, 0, 2), pos.transpose(1, 0, 2))
+            t1, t2 = np.empty_like(ref), np.empty_like(ref)
+            sub, add, mul = np.subtract, np.add, np.multiply
+            for k in range(N):                     # in place: no allocation per step
+                wk = Wv[k]
+                sub(ref, step_room, out=t1)
+                add(ref, step_room, out=t2)
+                mx(Pv[k], t1, out=wk)
+                mn(wk, t2, out=wk)
+                mul(a, ref, out=ref)
+                mul(b, wk, out=t1)
+                add(ref, t1, out=ref)
             rate_hit[:] = np.abs(W - pos) > _RATE_TOL * (1.0 + np.abs(W))
         _propagate(plant.Phi, plant.Gam, Z, W)
     else:
@@ -1198,7 +1206,29 @@ def _run_group(model: Aircraft, plant: _Plant, cases: list[_Case], dt: float,
         v[:, :nz] = Z[:, 0]
         mx, mn = np.maximum, np.minimum
         one = S == 1
-        for k in range(N):
+        if one and not use_alloc and step_room is None:
+            # the common case: one row R[k] = [v_k, q_k = H Gf v_k, w_k] per step and one
+            # matrix product R[k+1, :nv+n] = M R[k]; four ufunc calls, no allocation
+            R = np.zeros((N, nv + 2 * n))
+            R[0, :nv] = v[0]
+            R[0, nv:nv + n] = Gd[0] @ v[0]
+            M = np.zeros((nv + n, nv + 2 * n))
+            M[:nv, :nv], M[:nv, nv + n:] = A1[0], B1
+            M[nv:, :nv], M[nv:, nv + n:] = Gd[0] @ A1[0], Gd[0] @ B1
+            Hpo, tmp = Hp[0], np.empty(n)
+            sub, mm = np.subtract, np.matmul
+            for k in range(N):
+                row = R[k]
+                sub(Hpo[k], row[nv:nv + n], out=tmp)
+                mx(tmp, lo, out=tmp)
+                mn(tmp, hi, out=row[nv + n:])
+                if k + 1 < N:
+                    mm(M, row, out=R[k + 1, :nv + n])
+            V[0], W[0] = R[:, :nv], R[:, nv + n:]
+            N_loop = 0
+        else:
+            N_loop = N
+        for k in range(N_loop):
             V[:, k] = v
             if use_alloc:
                 u = pilot[:, k] - np.matmul(Gf, v[:, :, None])[:, :, 0]
