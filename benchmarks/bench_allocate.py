@@ -62,7 +62,7 @@ def main() -> None:
         m, n = Bf.shape
         A = np.vstack([1e3 * Bf, np.eye(n)])
 
-        def bvls():
+        def bvls(A=A, n=n, lo=lo, hi=hi, V=V):
             return np.array([lsq_linear(A, np.concatenate([1e3 * v, np.zeros(n)]),
                                         bounds=(lo, hi), method="bvls").x for v in V])
 
@@ -71,7 +71,8 @@ def main() -> None:
         print(f"\n{name}")
         print(f"  {'lsq_linear bvls':18s} {t_ref / N * 1e6:9.1f} µs/command")
         for method in aeroftc.ALLOCATION_METHODS:
-            t, a = timed(lambda mth=method: aeroftc.allocate(Bf, V, lo, hi, method=mth))
+            t, a = timed(lambda mth=method, Bf=Bf, V=V, lo=lo, hi=hi:
+                         aeroftc.allocate(Bf, V, lo, hi, method=mth))
             res[method] = t
             extra = ""
             if method == "wls":

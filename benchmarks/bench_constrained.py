@@ -51,7 +51,7 @@ def capture_qp(model, failed, envelope, limits=None):
 
 
 def slsqp(box):
-    P, q, G, h, lb = box["P"], box["q"], box["G"], box["h"], box["lb"]
+    P, q, G, h = box["P"], box["q"], box["G"], box["h"]      # bounds: x >= 0
     x0 = np.zeros(q.size)
     return minimize(lambda x: 0.5 * x @ P @ x + q @ x, x0, jac=lambda x: P @ x + q,
                     bounds=[(0, None)] * q.size, method="SLSQP",
@@ -91,8 +91,10 @@ def main() -> None:
         nv = box["q"].size
         t = {}
         for solver in ("daqp", "clarabel"):
-            t[f"ours, {solver}"] = best_of(lambda s=solver: aeroftc.reconfigure_within_limits(
-                model, failed, envelope=env, limits=lims, solver=s), repeat=7)
+            t[f"ours, {solver}"] = best_of(
+                lambda s=solver, model=model, failed=failed, env=env, lims=lims:
+                aeroftc.reconfigure_within_limits(model, failed, envelope=env, limits=lims,
+                                                  solver=s), repeat=7)
         t0 = time.perf_counter()
         sol = slsqp(box)
         t["scipy SLSQP (same QP)"] = time.perf_counter() - t0   # one run: it takes seconds

@@ -67,16 +67,18 @@ def law_table() -> None:
 def uniform_table() -> None:
     ac = aeroftc.airliner()
     print("\n#### stabilizer failed, uniform envelope (every channel × s of its limits)\n")
-    print("| s | constrained optimum μ | ε | paper's ξ = 3 need/limit | front-at-2.5912 need/limit |")
+    print("| s | constrained optimum μ | ε | paper's ξ = 3 need/limit "
+          "| front-at-2.5912 need/limit |")
     print("|---|---|---|---|---|")
     rec = aeroftc.reconfigure(ac, "stabilizer")
     at = aeroftc.pareto_front(ac, "stabilizer").at_power(rec.selected.mu)
     for s in ENVELOPES:
         env = aeroftc.reconfiguration.resolve_envelope(s, ac.surfaces, ac.limits_deg)
         opt = aeroftc.reconfigure_within_limits(ac, "stabilizer", envelope=s)
-        print(f"| {s:g} | {opt.mu:.4g} | {opt.eps:.4g} | "
-              f"{worst(aeroftc.worst_case_deflection(rec.selected.H, env, ac.limits_deg), ac.surfaces)} | "
-              f"{worst(aeroftc.worst_case_deflection(at.H, env, ac.limits_deg), ac.surfaces)} |")
+        lims = ac.limits_deg
+        w_paper = worst(aeroftc.worst_case_deflection(rec.selected.H, env, lims), ac.surfaces)
+        w_front = worst(aeroftc.worst_case_deflection(at.H, env, lims), ac.surfaces)
+        print(f"| {s:g} | {opt.mu:.4g} | {opt.eps:.4g} | {w_paper} | {w_front} |")
 
 
 def front_figure() -> None:
@@ -125,7 +127,8 @@ def fig2_side_by_side() -> None:
     runs_up = [aeroftc.Scenario(command=up, label=s.label, failed=s.failed, law=s.law,
                                 allocator=s.allocator) for s in runs]
     table.append((up, aeroftc.simulate_many(ac, runs_up, t_final=10.0)))
-    print("\n| command | run | within limits | dev. α | dev. θ | dev. ω_z | peak need/limit (surface) |")
+    print("\n| command | run | within limits | dev. α | dev. θ | dev. ω_z "
+          "| peak need/limit (surface) |")
     print("|---|---|---|---|---|---|---|")
     for cmd_text, b in table:
         _rows(cmd_text, b)
@@ -141,7 +144,8 @@ def _rows(cmd: str, batch) -> None:
         inf = [name for u, name in zip(r.limit_use, r.surfaces, strict=True)
                if not np.isfinite(u.peak_ratio)]
         pks = f"{pk[0]:.3f} ({pk[1]})" + (f"; {', '.join(inf)} asked < 0" if inf else "")
-        print(f"| `{cmd}` | {r.label} | {'yes' if r.within_limits else 'no'} | {dev['alpha']:.3g} | "
+        inside = "yes" if r.within_limits else "no"
+        print(f"| `{cmd}` | {r.label} | {inside} | {dev['alpha']:.3g} | "
               f"{dev['theta']:.3g} | {dev['omega_z']:.3g} | {pks} |")
 
 
