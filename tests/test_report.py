@@ -136,7 +136,7 @@ def check_reconfiguration(data: dict[str, Any]) -> int:
 
 
 def check_simulation(data: dict[str, Any]) -> int:
-    from aeroftc.simulation import scenarios, simulate_many
+    from aeroftc.simulation import scenarios, simulate, simulate_many
 
     ac = aeroftc.airliner()
     spec = "stabilizer:step:-7.5@1"
@@ -148,6 +148,12 @@ def check_simulation(data: dict[str, Any]) -> int:
     healthy, pinv, sel = batch[0], batch[2], batch[3]
     assert pinv.label.endswith("pinv") and sel.label.endswith("selected")
     ail = ["aileron_left", "aileron_right"]
+    flip = simulate(ac, "stabilizer:step:2@1", failed="stabilizer", H="selected", t_final=20.0,
+                    dt=0.02)
+    # the selected law asks the spoilers (0..55 deg) for a negative deflection when nose-down:
+    # -0.6395 x 2 deg, the stabilizer column of the paper's H(2)
+    assert flip.within_limits is False
+    assert flip.use("spoiler_left").min_demand_deg == pytest.approx(-0.6395 * 2, rel=1e-3)
     want = {
         "command": spec, "t_final": 20.0, "dt": 0.02, "labels": list(batch.labels),
         "runs": [{"label": r.label, "within_limits": r.within_limits,
@@ -160,6 +166,9 @@ def check_simulation(data: dict[str, Any]) -> int:
         "pseudo_inverse_aileron_peak_ratio": max(pinv.use(s).peak_ratio for s in ail),
         "aileron_reduction": max(abs(pinv.use(s).peak_demand_deg) for s in ail)
         / max(abs(sel.use(s).peak_demand_deg) for s in ail),
+        "opposite_sign": {"command": "stabilizer:step:2@1",
+                          "within_limits": flip.within_limits,
+                          "limit_use": [u.to_dict() for u in flip.limit_use]},
     }
     n = assert_same(data, want)
     # independently of LimitUse: the aileron demand over its travel, from the raw series
@@ -243,6 +252,18 @@ def check_lateral(data: dict[str, Any]) -> int:
     return n
 
 
+def check_margins(data: dict[str, Any]) -> int:
+    from aeroftc.margins import disk_margins
+
+    loop = aeroftc.lateral_example()
+    res = {at: disk_margins(loop, at=at) for at in ("input", "output", "both")}
+    n = assert_same(data, {at: dm.to_dict() for at, dm in res.items()})
+    # what the theory guarantees: the multiloop margin is never larger than any single loop's
+    for dm in res.values():
+        assert dm.multiloop.alpha <= min(d.alpha for d in dm.loop_at_a_time) * (1 + 1e-6)
+    return n
+
+
 CHECKERS: dict[str, Callable[[dict[str, Any]], int]] = {
     "model": check_model,
     "reconfiguration": check_reconfiguration,
@@ -250,6 +271,7 @@ CHECKERS: dict[str, Callable[[dict[str, Any]], int]] = {
     "front": check_front,
     "coverage": check_coverage,
     "lateral": check_lateral,
+    "margins": check_margins,
 }
 
 

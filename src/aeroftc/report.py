@@ -501,7 +501,7 @@ def _reconfiguration_section(inp: DemoInput) -> Section:
 
 def _simulation_section(inp: DemoInput) -> Section:
     from . import plots
-    from .simulation import scenarios, simulate_many
+    from .simulation import scenarios, simulate, simulate_many
 
     ac = inp.aircraft
     failure = parse_failures(inp.failed, ac.surfaces)
@@ -569,6 +569,9 @@ def _simulation_section(inp: DemoInput) -> Section:
         reduction = (max(abs(pinv.use(s).peak_demand_deg) for s in ail)
                      / max(abs(sel.use(s).peak_demand_deg) for s in ail))
         dev = sel.deviation_from(healthy, states)
+        flip = simulate(ac, OPPOSITE_SIGN_COMMAND, failed=inp.failed, H="selected",
+                        t_final=SIMULATION_T_FINAL, dt=SIMULATION_DT)
+        worst_flip = max(flip.limit_use, key=lambda u: u.peak_ratio)
         tables.insert(0, ReportTable(
             "paper_vs_ours", "Paper 1's Fig. 2 claims beside our simulation.",
             ("claim", "paper 1", "aeroftc", "comment"), (
@@ -577,7 +580,11 @@ def _simulation_section(inp: DemoInput) -> Section:
                 ("aileron deflection, pseudo-inverse / selected law", "more than 40×", reduction,
                  "peak aileron demands"),
                 ("selected law keeps every surface inside its limits", "yes", sel.within_limits,
-                 "in this manoeuvre"),
+                 "in this nose-up manoeuvre"),
+                ("… and for a nose-down command", "yes (stated generally)", flip.within_limits,
+                 f"{OPPOSITE_SIGN_COMMAND}: {worst_flip.surface} asked for "
+                 f"{worst_flip.min_demand_deg:.3g}° (range {worst_flip.lower_deg:g}…"
+                 f"{worst_flip.upper_deg:g}°)"),
                 ("selected law vs healthy aircraft", "nearly the same; small differences in α "
                  "and θ", "; ".join(f"{s} {dev[s]:.1%}" for s in states),
                  "largest difference relative to the healthy response"),
@@ -587,10 +594,17 @@ def _simulation_section(inp: DemoInput) -> Section:
                       "selected_within_limits": True,
                       "source": "paper 1, Fig. 2 and the text below Table 1"}
         data.update({"pseudo_inverse_aileron_peak_ratio": p_ratio,
-                     "aileron_reduction": reduction})
+                     "aileron_reduction": reduction,
+                     "opposite_sign": {"command": OPPOSITE_SIGN_COMMAND,
+                                       "within_limits": flip.within_limits,
+                                       "limit_use": [u.to_dict() for u in flip.limit_use]}})
         notes.append("Paper 1 gives neither the command's amplitude nor its shape; the step "
                      f"{spec} (deg, at t = 1 s) is ours. The pseudo-inverse demand scales with "
                      "the amplitude, the reduction factor does not.")
+        notes.append("The selected law sends −0.6395 × the stabilizer command to the spoilers, "
+                     "whose range is 0…55°: a nose-down command asks them for a negative "
+                     "deflection, so the paper's 'inside the limits' holds for one sign only "
+                     "(see docs/simulation.md).")
     fig = plots.plot_simulation_comparison(list(batch), states=tuple(states),
                                            surfaces=tuple(shown))
     sel_run = next((r for r in batch if r.label.endswith("selected")), None)
@@ -688,7 +702,8 @@ def _front_section(inp: DemoInput) -> Section:
         crows.append((h, c.mu, c.eps, c.within_limits,
                       None if sel_wc is None else sel_wc.within_limits, f"{c.solver}, {c.status}"))
         cdata.append({"healthy_fraction": h, "mu": c.mu, "eps": c.eps,
-                      "within_limits": c.within_limits, "worst_case_ratio": c.worst_case.worst_ratio,
+                      "within_limits": c.within_limits,
+                      "worst_case_ratio": c.worst_case.worst_ratio,
                       "solver": c.solver, "status": c.status, "H": c.H,
                       "selected_law_within_limits": None if sel_wc is None
                       else sel_wc.within_limits})
@@ -698,9 +713,8 @@ def _front_section(inp: DemoInput) -> Section:
                             "laws on or above it, and the least-error laws inside the limits.",
                             plots.plot_front(front, rec, laws=extra))]
     sel = rec.selected
-    summ = (f"at the selected law's power the front's error is "
-            f"{front.at_power(sel.mu).eps:.4g} (truncated law ξ = {sel.xi}: {sel.eps:.4g})" if sel else
-            "no admissible law")
+    summ = (f"at the selected law's power the front's error is {front.at_power(sel.mu).eps:.4g} "
+            f"(truncated law ξ = {sel.xi}: {sel.eps:.4g})" if sel else "no admissible law")
     return Section(
         id="front", title="Beyond paper 1: the power–error front and the law inside the limits",
         summary=summ,
@@ -800,8 +814,47 @@ def _lateral_section(inp: DemoInput) -> Section:
         data=data, notes=tuple(notes))
 
 
+def _margins_section(inp: DemoInput) -> Section:
+    from .margins import disk_margins
+
+    loop = inp.loop
+    results = {at: disk_margins(loop, at=at) for at in ("input", "output", "both")}
+    rows = []
+    for at, dm in results.items():
+        for r in dm.rows():
+            rows.append((at, r["kind"], r["channels"], r["alpha"], r["gain_min"], r["gain_max"],
+                         r["gain_margin_db"], r["phase_margin_deg"], r["frequency"]))
+    inp_m = results["input"]
+    worst_lat = min(d.alpha for d in inp_m.loop_at_a_time)
+    both = results["both"].multiloop
+    return Section(
+        id="margins", title="Disk margins: one loop at a time and all loops at once",
+        summary=(f"inputs: loop-at-a-time α ≥ {worst_lat:.3g}, multiloop α = "
+                 f"{inp_m.multiloop.alpha:.3g}; inputs and outputs at once: gain "
+                 f"{both.gain_range[0]:.3g}…{both.gain_range[1]:.3g}, phase ±"
+                 f"{both.phase_margin_deg:.3g}°"),
+        intro=("Classical gain and phase margins perturb one loop, in gain or in phase, at a "
+               "time. A disk margin α (Seiler, Packard & Gahinet 2020, as MATLAB diskmargin) "
+               "lets every perturbed channel's gain and phase vary at once inside a disk; the "
+               "multiloop margin perturbs all channels simultaneously (a μ problem, certified by "
+               "upper and lower bounds). At the plant inputs (the channels), at the plant "
+               "outputs (the sensors), and both at once."),
+        tables=(ReportTable("disk_margins", "Disk margins of the lateral loop: α, the gain "
+                            "range and the phase variation each tolerates (simultaneously), and "
+                            "the frequency of the worst case.",
+                            ("where", "kind", "channels", "α", "gain min ×", "gain max ×",
+                             "gain margin (dB)", "phase margin (deg)", "ω (rad/s)"),
+                            tuple(rows)),),
+        data={at: dm.to_dict() for at, dm in results.items()},
+        notes=("Paper 2 prints no margins; this quantifies its conclusion that single-loop "
+               "margins can mislead for a multi-loop system: the loop tolerates much less when "
+               "inputs and outputs vary together than one loop at a time.",))
+
+
 #: The paper-1 Fig. 2 manoeuvre of the demo (the paper prints no amplitude; see the section).
 SIMULATION_COMMAND = "stabilizer:step:-7.5@1"
+#: The same manoeuvre nose-down (the sign the paper does not show).
+OPPOSITE_SIGN_COMMAND = "stabilizer:step:2@1"
 SIMULATION_T_FINAL = 20.0
 SIMULATION_DT = 0.02
 COVERAGE_MAX_FAILURES = 2
@@ -822,6 +875,8 @@ SECTIONS: tuple[SectionSpec, ...] = (
                 _coverage_section),
     SectionSpec("lateral", "Lateral loop stability by every method (paper 2)", _lateral_section,
                 needs_loop=True),
+    SectionSpec("margins", "Disk margins: one loop at a time and all loops at once",
+                _margins_section, needs_loop=True),
 )
 
 
@@ -1005,8 +1060,10 @@ h1{font-size:1.7em;margin-bottom:.2em}h2{margin-top:2.2em;border-bottom:2px soli
 table{border-collapse:collapse;margin:.6em 0 1.2em;font-size:.88em;display:block;
  overflow-x:auto;max-width:100%}
 th,td{border:1px solid #d0d7de;padding:.22em .5em;text-align:right;white-space:nowrap}
-th{background:#f0f3f6;text-align:center;white-space:normal;min-width:4em}td:first-child,th:first-child{text-align:left}
-td.text{text-align:left;white-space:normal;min-width:14em}td.str{text-align:left}tr:nth-child(even) td{background:#fafbfc}
+th{background:#f0f3f6;text-align:center;white-space:normal;min-width:4em}
+td:first-child,th:first-child{text-align:left}
+td.text{text-align:left;white-space:normal;min-width:14em}td.str{text-align:left}
+tr:nth-child(even) td{background:#fafbfc}
 td.paper,th.paper{background:#fff8e6 !important}
 caption{caption-side:top;text-align:left;color:#424a53;padding:.3em 0;max-width:60em;
  white-space:normal}
