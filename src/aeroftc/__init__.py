@@ -49,6 +49,14 @@ from .loop import Loop, lateral_example, load_loop, save_loop
 from .methods import closed_loop_poles
 from .regions import BoundaryCurve, MethodDomain, StabilityRegion, stability_region
 from .margins import DiskMargin, DiskMargins, disk_margins, mu_bounds, worst_case_loop
+from .reconfigured import (
+    FlightLaw,
+    ReconfiguredCase,
+    ReconfiguredStudy,
+    airliner_law,
+    reconfigured_cases,
+    reconfigured_loop,
+)
 
 from .report import Report, build_report, write_report
 
@@ -95,6 +103,12 @@ __all__ = [
     "CoverageEntry",
     "DiskMargin",
     "DiskMargins",
+    "FlightLaw",
+    "ReconfiguredCase",
+    "ReconfiguredStudy",
+    "airliner_law",
+    "reconfigured_cases",
+    "reconfigured_loop",
     "disk_margins",
     "mu_bounds",
     "worst_case_loop",

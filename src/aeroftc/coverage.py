@@ -380,7 +380,6 @@ def coverage(
     envelope: object = None,
     limits: tuple[object, object] | None = None,
     law: object = None,
-    law_outputs: Sequence[str] | None = None,
     progress: Callable[[int, int], None] | None = None,
 ) -> Coverage:
     """Reconfigure every combination of up to ``max_failures`` failed surfaces.
@@ -401,13 +400,12 @@ def coverage(
         effectiveness lost: ``ε = ‖ΔB‖_F`` means nothing was recovered).  Set
         ``s`` then uses ``eps_max = eps_max_rel · ‖ΔB_s‖_F`` (combined with
         ``eps_max`` by the minimum when both are given).
-    law : controller, optional
-        A control law mapping the aircraft's outputs to the ``n`` pilot-command
-        channels; with it, every compensable set's reconfigured aircraft
-        (plant ``B_f H``, :func:`aeroftc.reconfigured_loop`) is closed with the
-        law and its stability and multiloop input disk margin reported.
-    law_outputs : sequence of str, optional
-        Passed to :func:`aeroftc.reconfigured_loop` (which outputs the law reads).
+    law : FlightLaw, optional
+        A control law (e.g. :func:`aeroftc.airliner_law`); with it, every
+        compensable set's reconfigured aircraft (plant ``B_f H``,
+        :func:`aeroftc.reconfigured_loop`) is closed with the law and its
+        stability and multiloop input disk margin reported (about a second
+        per set: use ``progress``).
     progress : callable(done, total), optional
         Called as the closed-loop evaluations proceed (only with ``law``).
 
@@ -504,18 +502,21 @@ def coverage(
     stable = np.full(S, None, dtype=object)
     dmarg = np.full(S, np.nan)
     if law is not None:
-        from .reconfigured import reconfigured_loop, reconfigured_stability
+        from .margins import disk_margins
+        from .reconfigured import FlightLaw, reconfigured_loop
 
-        todo = np.flatnonzero(selected >= 0)
-        ac = model if isinstance(model, Aircraft) else None
-        if ac is None:
+        if not isinstance(model, Aircraft):
             raise ReconfigurationError("a control law needs the aircraft's dynamics; pass an "
                                        "Aircraft, not a bare B, with law=")
+        if not isinstance(law, FlightLaw):
+            raise ReconfigurationError(f"law must be an aeroftc FlightLaw (e.g. "
+                                       f"aeroftc.airliner_law()); got {type(law).__name__}")
+        todo = np.flatnonzero(selected >= 0)
         for done, i in enumerate(todo, start=1):
-            loop = reconfigured_loop(ac, law, Hsel[i], failed=mask[i], outputs=law_outputs)
-            res = reconfigured_stability(loop)
-            stable[i] = res.stable
-            dmarg[i] = res.disk_margin
+            loop = reconfigured_loop(model, law, Hsel[i], failed=(~mask[i]).astype(float))
+            dm = disk_margins(loop)
+            stable[i] = dm.stable
+            dmarg[i] = dm.multiloop.alpha
             if progress is not None:
                 progress(done, len(todo))
 

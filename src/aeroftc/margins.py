@@ -430,8 +430,10 @@ class DiskMargins:
         ``"input"``, ``"output"`` or ``"both"``.
     skew : float
     stable : bool
-        Nominal closed-loop stability (closed-loop poles); when False every
-        margin is 0 (SPG: margins are defined for a stable nominal loop).
+        Nominal closed-loop stability (:func:`aeroftc.methods.is_stable` by
+        poles: a pole within ``1e-6·max(1, |p|)`` of the boundary is not
+        stable); when False every margin is 0 (SPG: margins are defined for a
+        stable nominal loop).
     loop_at_a_time : tuple of DiskMargin
         One per channel of the cut (``"both"``: the inputs, then the outputs).
     multiloop : DiskMargin
@@ -787,7 +789,7 @@ def disk_margins(
                             "inputs; a loop transfer broken at its inputs must be square")
         loop = Loop(L, static_gain(np.eye(L.n_inputs), dt=L.dt), dt=L.dt,
                     names=[f"u{i}" for i in range(L.n_inputs)])
-    from .methods import closed_loop_poles
+    from .methods import is_stable
 
     if omega is None:
         w = _default_grid(loop)
@@ -802,9 +804,7 @@ def disk_margins(
     chans = {"input": names_in, "output": names_out,
              "both": tuple(f"in:{c}" for c in names_in) + tuple(f"out:{c}" for c in names_out)}[at]
     k = len(chans)
-    poles = closed_loop_poles(loop)
-    stable = bool(np.all(np.abs(poles) < 1)) if loop.dt is not None else \
-        bool(np.all(poles.real < 0))
+    stable = is_stable(loop, "poles")      # a pole within 1e-6·max(1, |p|) of the axis: not
     build = _MBuilder(loop, at, skew)
     M = build(w)                                                      # (k, k, N)
     bad = ~np.isfinite(M).all(axis=(0, 1))

@@ -1,0 +1,423 @@
+"""The reconfigured aircraft in closed loop: a control law around ``B_f H``.
+
+Paper 1 reconfigures the control effectiveness (``B_f H ≈ B``, eq. 5) but never
+closes the loop; paper 2 analyses loops but not failures.  Here a flight
+control law — outputs of the aircraft to a few *law channels* (e.g. rudder,
+differential aileron, symmetric elevator), distributed to the pilot-command
+channels of the surfaces by a fixed mixer ``G`` — is put around the aircraft
+*through* the reconfiguration matrix ``H``:
+
+    ẋ = A x + B_f δ,   δ = act(H G v),   y = C x,   v = −K(s) y      (a Loop)
+
+where ``act`` are first-order surface actuators and a computing delay sits on
+every law channel.  Then for the healthy aircraft (``F = I``, ``H = I``), the
+failed one without reconfiguration (``H = I``), the pseudo-inverse law
+(``ξ = 0``, eq. 17), the selected approximate law and any ``ξ`` (eq. 28):
+closed-loop poles, paper 2's loop-at-a-time margins, the disk margins and, on
+request, the stability domain in the plane of two channel gains.
+
+The law shipped with aeroftc (:func:`airliner_law`) is paper 2's lateral law of
+:func:`aeroftc.lateral_example` (rudder from sideslip, ailerons from roll rate)
+plus a pitch-attitude/pitch-rate damper on the elevators that stabilises the
+printed model's slightly unstable phugoid (eigenvalues 0.013 ± 0.199j); its
+gains are ours (paper 1 prints no control law).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from ._validation import finite_matrix
+from .errors import LoopError, ReconfigurationError
+from .failures import parse_failures
+from .loop import LATERAL_DESIGN, Loop, lateral_example
+from .lti import StateSpaceData, as_state_space
+from .margins import DiskMargins, disk_margins
+from .methods import closed_loop_poles
+from .model import Aircraft
+from .reconfiguration import Reconfiguration, reconfigure
+
+__all__ = [
+    "FlightLaw",
+    "ReconfiguredCase",
+    "ReconfiguredStudy",
+    "airliner_law",
+    "reconfigured_loop",
+    "reconfigured_cases",
+    "PITCH_DESIGN",
+]
+
+#: Pitch damper of :func:`airliner_law` (ours): symmetric elevator
+#: ``e = −(K_q ω_z + K_theta (α + θ) + K_V V)``; found by a coarse search for the
+#: healthy closed loop's largest damping of the slowest mode.
+PITCH_DESIGN: dict[str, float] = {"K_q": -2.0, "K_theta": -5.0, "K_V": 0.1}
+
+
+@dataclass(frozen=True, eq=False)
+class FlightLaw:
+    """A control law ``v = −K(s) y`` with a mixer to the pilot-command channels.
+
+    Attributes
+    ----------
+    controller : StateSpaceData
+        ``K`` with ``q`` outputs (law channels) and ``len(outputs)`` inputs.
+    outputs : tuple of str
+        The aircraft outputs the law reads (names from ``Aircraft.outputs``), in
+        the order of the controller inputs.
+    mixer : ndarray, shape (n, q)
+        Pilot-command channel ``j`` receives ``Σ_c mixer[j, c] v_c``.
+    channels : tuple of str
+        Names of the ``q`` law channels.
+    delay_s : float
+        Computing delay on every law channel (s).
+    actuator_time_constant_s : float
+        First-order actuator of every surface (s; 0 = ideal), unless the
+        aircraft carries its own time constants.
+    name : str
+    """
+
+    controller: StateSpaceData
+    outputs: tuple[str, ...]
+    mixer: np.ndarray
+    channels: tuple[str, ...]
+    delay_s: float = 0.0
+    actuator_time_constant_s: float = 0.0
+    name: str = "law"
+
+    def __post_init__(self) -> None:
+        K = as_state_space(self.controller, name="control law")
+        object.__setattr__(self, "controller", K)
+        G = finite_matrix(self.mixer, "mixer", error=LoopError)
+        object.__setattr__(self, "mixer", G)
+        q = len(self.channels)
+        if K.n_outputs != q or G.shape[1] != q:
+            raise LoopError(f"the law has {K.n_outputs} outputs, the mixer {G.shape[1]} columns "
+                            f"and {q} channel names; all three must agree")
+        if K.n_inputs != len(self.outputs):
+            raise LoopError(f"the controller reads {K.n_inputs} inputs but {len(self.outputs)} "
+                            "output names were given")
+        if not (self.delay_s >= 0 and self.actuator_time_constant_s >= 0):
+            raise LoopError("delay_s and actuator_time_constant_s must be >= 0 seconds")
+
+
+def airliner_law(model: Aircraft | None = None) -> FlightLaw:
+    """Paper 2's lateral law plus a pitch damper, for paper 1's airliner.
+
+    Channels ``("rudder", "aileron", "elevator")``: the rudder command goes to
+    the rudder channel, the aileron command differentially to the ailerons
+    (``+v`` left, ``−v`` right, as :func:`aeroftc.lateral_example`), the
+    elevator command to both elevators.  The lateral part is the controller of
+    :func:`aeroftc.lateral_example` (reading ``β, ω_y, ω_x, γ``); the pitch part
+    is :data:`PITCH_DESIGN`.  Actuators and delay from
+    :data:`aeroftc.loop.LATERAL_DESIGN`.
+
+    Examples
+    --------
+    >>> law = airliner_law()
+    >>> law.channels, law.mixer.shape
+    (('rudder', 'aileron', 'elevator'), (8, 3))
+    """
+    from .model import airliner
+
+    ac = airliner() if model is None else model
+    Kl = lateral_example().controller                     # reads [beta, omega_y, omega_x, gamma]
+    outs = ("beta", "omega_y", "omega_x", "gamma", "V", "alpha", "theta", "omega_z")
+    for o in outs:
+        if o not in ac.outputs:
+            raise LoopError(f"airliner_law reads the output {o!r}, which model {ac.name!r} "
+                            f"does not have (outputs: {', '.join(ac.outputs)})")
+    nk = Kl.n_states
+    Ck = np.zeros((3, nk))
+    Ck[:2] = Kl.C
+    Bk = np.zeros((nk, len(outs)))
+    Bk[:, :4] = Kl.B
+    Dk = np.zeros((3, len(outs)))
+    Dk[:2, :4] = Kl.D
+    Dk[2, 4] = PITCH_DESIGN["K_V"]
+    Dk[2, 5] = Dk[2, 6] = PITCH_DESIGN["K_theta"]
+    Dk[2, 7] = PITCH_DESIGN["K_q"]
+    K = StateSpaceData(Kl.A, Bk, Ck, Dk)
+    su = list(ac.surfaces)
+    G = np.zeros((ac.n_surfaces, 3))
+    try:
+        G[su.index("rudder"), 0] = 1.0
+        G[su.index("aileron_left"), 1] = 1.0
+        G[su.index("aileron_right"), 1] = -1.0
+        G[su.index("elevator_left"), 2] = 1.0
+        G[su.index("elevator_right"), 2] = 1.0
+    except ValueError:
+        raise LoopError(f"airliner_law needs the surfaces rudder, aileron_left/right and "
+                        f"elevator_left/right; model {ac.name!r} has {', '.join(su)}") from None
+    return FlightLaw(controller=K, outputs=outs, mixer=G,
+                     channels=("rudder", "aileron", "elevator"),
+                     delay_s=LATERAL_DESIGN["computing_delay_s"],
+                     actuator_time_constant_s=LATERAL_DESIGN["actuator_time_constant_s"],
+                     name="paper 2 lateral law + pitch damper")
+
+
+def reconfigured_loop(model: Aircraft, law: FlightLaw, H: object = None, *,
+                      failed: object = None) -> Loop:
+    """The aircraft with failure ``failed`` and reconfiguration ``H``, closed by ``law``.
+
+    Plant (input: the law channels ``v``; output: the outputs the law reads)::
+
+        ẋ = A x + B F δ,   T δ̇ = −δ + H G v   (δ = H G v if T = 0),   y = C x + D F δ
+
+    with ``G`` the law's mixer.  ``H`` defaults to the identity (no
+    reconfiguration); rows of surfaces that are gone are sent nothing either way.
+
+    Parameters
+    ----------
+    model : Aircraft
+    law : FlightLaw
+    H : array_like, shape (n, n), optional
+        Reconfiguration matrix (e.g. ``reconfigure(...).selected.H``).
+    failed : failure specification, optional
+        As :func:`aeroftc.parse_failures` (names, indices, mapping or an
+        effectiveness vector).
+
+    Returns
+    -------
+    Loop
+        Channels = the law channels, with the law's computing delay.
+
+    Examples
+    --------
+    >>> import aeroftc
+    >>> ac = aeroftc.airliner()
+    >>> loop = reconfigured_loop(ac, airliner_law(ac))
+    >>> loop.channel_names
+    ('rudder', 'aileron', 'elevator')
+    >>> bool(aeroftc.closed_loop_poles(loop).real.max() < 0)
+    True
+    """
+    if not isinstance(model, Aircraft):
+        raise LoopError(f"model must be an aeroftc Aircraft; got {type(model).__name__}")
+    if not isinstance(law, FlightLaw):
+        raise LoopError(f"law must be a FlightLaw (see aeroftc.airliner_law); got "
+                        f"{type(law).__name__}")
+    n, m = model.n_surfaces, model.n_states
+    if law.mixer.shape[0] != n:
+        raise LoopError(f"the law's mixer has {law.mixer.shape[0]} rows; the model has {n} "
+                        "surfaces (one row per pilot-command channel)")
+    f = parse_failures(failed, model.surfaces).effectiveness if failed is not None else np.ones(n)
+    Hm = np.eye(n) if H is None else finite_matrix(H, "H", error=ReconfigurationError,
+                                                   shape=(n, n))
+    Hm = np.where((f == 0)[:, None], 0.0, Hm)
+    rows = []
+    for o in law.outputs:
+        if o not in model.outputs:
+            raise LoopError(f"the law reads output {o!r}; model {model.name!r} has "
+                            f"{', '.join(model.outputs)}")
+        rows.append(list(model.outputs).index(o))
+    C = model.C[rows]
+    D = model.D[rows] * f[None, :]
+    Bf = model.B * f[None, :]
+    HG = Hm @ law.mixer                                       # (n, q)
+    q = HG.shape[1]
+    tau = (np.asarray(model.time_constants_s, dtype=float) if model.time_constants_s is not None
+           else np.full(n, law.actuator_time_constant_s))
+    lag = tau > 0
+    na = int(lag.sum())
+    # states: x (m), then the lagged surfaces; ideal surfaces follow the command directly
+    A = np.zeros((m + na, m + na))
+    Bp = np.zeros((m + na, q))
+    A[:m, :m] = model.A
+    idx = np.flatnonzero(lag)
+    A[:m, m:] = Bf[:, idx]
+    A[m:, m:] = np.diag(-1.0 / tau[idx])
+    Bp[m:] = HG[idx] / tau[idx, None]
+    ideal = np.flatnonzero(~lag)
+    Bp[:m] += Bf[:, ideal] @ HG[ideal]
+    Cp = np.zeros((len(rows), m + na))
+    Cp[:, :m] = C
+    Cp[:, m:] = D[:, idx]
+    Dp = D[:, ideal] @ HG[ideal]
+    P = StateSpaceData(A, Bp, Cp, Dp)
+    return Loop(P, law.controller, delay=law.delay_s, names=law.channels,
+                output_names=law.outputs, name=f"{model.name} with {law.name}")
+
+
+@dataclass(frozen=True, eq=False)
+class ReconfiguredCase:
+    """One closed loop of a :class:`ReconfiguredStudy`.
+
+    Attributes
+    ----------
+    label : str
+        ``"healthy"``, ``"failed, no reconfiguration"``, ``"pseudo-inverse"``,
+        ``"selected"`` or ``"xi=k"``.
+    xi : int or None
+        The law of paper 1's family (None: healthy / not reconfigured).
+    H : ndarray
+    mu, eps : float
+        Power and error of ``H`` (``nan`` for the healthy case; ``H = I`` has
+        ``μ = 0`` and ``ε = ‖ΔB‖_F``).
+    loop : Loop
+    poles : ndarray
+        Closed-loop poles (delays by Padé, order 8).
+    stable : bool
+    spectral_abscissa : float
+        Largest real part of the closed-loop poles.
+    disk : DiskMargins or None
+        Input disk margins (None when not requested).
+    loop_margins : object or None
+        :func:`aeroftc.methods.loop_margins` result (paper 2's method 2).
+    region : object or None
+        :func:`aeroftc.regions.stability_region` result, when requested.
+    """
+
+    label: str
+    xi: int | None
+    H: np.ndarray
+    mu: float
+    eps: float
+    loop: Loop
+    poles: np.ndarray
+    stable: bool
+    spectral_abscissa: float
+    disk: DiskMargins | None = None
+    loop_margins: Any = None
+    region: Any = None
+
+    def row(self) -> dict[str, Any]:
+        """A flat summary (table / JSON)."""
+        out: dict[str, Any] = {"case": self.label, "xi": self.xi, "mu": self.mu,
+                               "eps": self.eps, "stable": self.stable,
+                               "spectral_abscissa": self.spectral_abscissa}
+        if self.disk is not None:
+            out["disk_margin"] = self.disk.multiloop.alpha
+            out["disk_margin_upper"] = self.disk.multiloop.alpha_upper
+            out["disk_gain_range"] = list(self.disk.multiloop.gain_range)
+            out["disk_phase_margin_deg"] = self.disk.multiloop.phase_margin_deg
+            out["disk_frequency"] = self.disk.multiloop.frequency
+            for d in self.disk.loop_at_a_time:
+                out[f"disk_margin_{d.channels[0]}"] = d.alpha
+        if self.loop_margins is not None:
+            for c in self.loop_margins.channels:
+                out[f"gain_margin_{c.name}"] = c.gain_margin
+                out[f"phase_margin_{c.name}"] = c.phase_margin
+        return out
+
+
+@dataclass(frozen=True, eq=False)
+class ReconfiguredStudy:
+    """Result of :func:`reconfigured_cases`: one failure, several laws, closed loops."""
+
+    model: str
+    failed: tuple[str, ...]
+    law: str
+    reconfiguration: Reconfiguration
+    cases: tuple[ReconfiguredCase, ...] = field(default=())
+
+    def case(self, label: str) -> ReconfiguredCase:
+        """The case with this label."""
+        for c in self.cases:
+            if c.label == label:
+                return c
+        raise KeyError(f"no case {label!r}; cases: {[c.label for c in self.cases]}")
+
+    def rows(self) -> list[dict[str, Any]]:
+        """One summary row per case."""
+        return [c.row() for c in self.cases]
+
+    def to_dict(self) -> dict[str, Any]:
+        """JSON-ready dictionary (non-finite numbers left for the caller to clean)."""
+        return {"model": self.model, "failed": list(self.failed), "law": self.law,
+                "selected_xi": None if self.reconfiguration.selected is None
+                else self.reconfiguration.selected.xi,
+                "cases": self.rows()}
+
+
+def _analyse(label: str, xi: int | None, H: np.ndarray, mu: float, eps: float, loop: Loop,
+             margins: bool, loop_margins: bool, region: dict[str, Any] | None,
+             ) -> ReconfiguredCase:
+    poles = closed_loop_poles(loop)
+    sa = float(poles.real.max()) if poles.size else -math.inf
+    # the rule of aeroftc.methods.is_stable: a pole within 1e-6·max(1, |p|) of the axis
+    # (e.g. an integrator left without control authority) is not stable
+    stable = bool(np.all(poles.real < -1e-6 * np.maximum(1.0, np.abs(poles))))
+    dm = disk_margins(loop) if margins else None
+    lm = None
+    if loop_margins:
+        from .methods import loop_margins as _lm
+
+        lm = _lm(loop)
+    reg = None
+    if region is not None:
+        from .regions import stability_region
+
+        reg = stability_region(loop, **region)
+    return ReconfiguredCase(label=label, xi=xi, H=H, mu=mu, eps=eps, loop=loop, poles=poles,
+                            stable=stable, spectral_abscissa=sa, disk=dm, loop_margins=lm,
+                            region=reg)
+
+
+def reconfigured_cases(
+    model: Aircraft,
+    failed: object,
+    law: FlightLaw | None = None,
+    *,
+    xis: Sequence[int] | str | None = None,
+    margins: bool = True,
+    loop_margins: bool = False,
+    region: dict[str, Any] | None = None,
+    mu_max: float | None = None,
+    eps_max: float | None = None,
+) -> ReconfiguredStudy:
+    """Closed-loop stability and margins of the aircraft under paper 1's laws.
+
+    Cases, in order: ``healthy``; ``failed, no reconfiguration`` (``H = I``);
+    ``pseudo-inverse`` (``ξ = 0``); ``selected`` (paper 1's rule, when
+    compensable); and ``xi=k`` for each ``k`` in ``xis`` (``"all"``: every
+    distinct step).
+
+    Parameters
+    ----------
+    model : Aircraft
+    failed : failure specification
+    law : FlightLaw, optional
+        Default :func:`airliner_law`.
+    xis : sequence of int or "all", optional
+    margins : bool
+        Compute the input disk margins of every case (default True).
+    loop_margins : bool
+        Also paper 2's loop-at-a-time classical margins (slower).
+    region : dict, optional
+        Keyword arguments of :func:`aeroftc.stability_region` (e.g.
+        ``{"channels": ("rudder", "aileron"), "k1": (0, 3), "k2": (0, 3)}``) to
+        compute the stability domain of every case.
+    mu_max, eps_max : float, optional
+        Passed to :func:`aeroftc.reconfigure`.
+
+    Returns
+    -------
+    ReconfiguredStudy
+    """
+    law = airliner_law(model) if law is None else law
+    rec = reconfigure(model, failed, mu_max=mu_max, eps_max=eps_max)
+    n = model.n_surfaces
+    dB = float(np.linalg.norm(rec.B - rec.B_f))
+    cases = [("healthy", None, np.eye(n), math.nan, math.nan, None),
+             ("failed, no reconfiguration", None, np.eye(n), 0.0, dB, rec.failure)]
+    steps = [("pseudo-inverse", rec.steps[0])]
+    if rec.selected is not None:
+        steps.append(("selected", rec.selected))
+    if xis is not None:
+        chosen = [s.xi for s in rec.distinct_steps()] if isinstance(xis, str) and xis == "all" \
+            else [int(x) for x in xis]
+        for x in chosen:
+            steps.append((f"xi={x}", rec.step(x)))
+    for label, st in steps:
+        cases.append((label, st.xi, st.H, st.mu, st.eps, rec.failure))
+    out = []
+    for label, xi, H, mu, eps, fl in cases:
+        loop = reconfigured_loop(model, law, H, failed=fl)
+        out.append(_analyse(label, xi, H, mu, eps, loop, margins, loop_margins, region))
+    return ReconfiguredStudy(model=model.name, failed=rec.failed, law=law.name,
+                             reconfiguration=rec, cases=tuple(out))

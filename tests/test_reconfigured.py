@@ -1,0 +1,115 @@
+"""The reconfigured aircraft in closed loop (control law through B_f H).
+
+Independent checks: the plant against python-control built from the printed
+A, B; the healthy loop against aeroftc.lateral_example() (built separately from
+the same data — the airliner's lateral and longitudinal blocks decouple for
+these channels, so the lateral part of our loop *is* that loop); and the theory:
+a law with B_f H = B (error 0) gives exactly the healthy closed loop.
+"""
+
+from __future__ import annotations
+
+import control
+import numpy as np
+import pytest
+
+import aeroftc
+from aeroftc.errors import LoopError, ReconfigurationError
+from aeroftc.margins import disk_margins
+from aeroftc.methods import closed_loop_poles
+from aeroftc.reconfigured import airliner_law, reconfigured_cases, reconfigured_loop
+
+AC = aeroftc.airliner()
+LAW = airliner_law(AC)
+
+
+def _match(a: np.ndarray, b: np.ndarray, tol: float) -> None:
+    assert a.size == b.size
+    for p in a:
+        assert np.min(np.abs(b - p)) <= tol * max(1.0, abs(p)), p
+
+
+def test_plant_matches_python_control() -> None:
+    # P(s) = C_y (sI - A)^-1 B_f diag(1/(T s + 1)) H G, T = 0.05 s, failed stabilizer, H = selected
+    rec = aeroftc.reconfigure(AC, "stabilizer")
+    H = rec.selected.H
+    loop = reconfigured_loop(AC, LAW, H, failed="stabilizer")
+    rows = [list(AC.outputs).index(o) for o in LAW.outputs]
+    air = control.ss(AC.A, AC.B * rec.failure.effectiveness, AC.C[rows], 0)
+    act = control.ss(-20 * np.eye(8), 20 * np.eye(8), np.eye(8), 0)
+    ref = air * act * control.ss([], [], [], H @ LAW.mixer)
+    w = np.logspace(-2, 2, 40)
+    ours = aeroftc.frequency_response(loop.plant, w)
+    theirs = ref.frequency_response(w).complex
+    np.testing.assert_allclose(ours, theirs, rtol=1e-9, atol=1e-12)
+
+
+def test_healthy_loop_contains_paper2_lateral_example() -> None:
+    loop = reconfigured_loop(AC, LAW)
+    lat = aeroftc.lateral_example()
+    pl = closed_loop_poles(lat)
+    pf = closed_loop_poles(loop)
+    for p in pl:                           # every lateral closed-loop pole is one of ours
+        assert np.min(np.abs(pf - p)) <= 1e-7 * max(1.0, abs(p))
+    ours = disk_margins(loop)
+    ref = disk_margins(lat)
+    for name in ("rudder", "aileron"):
+        a = next(d for d in ours.loop_at_a_time if d.channels == (name,))
+        b = next(d for d in ref.loop_at_a_time if d.channels == (name,))
+        assert a.alpha == pytest.approx(b.alpha, rel=1e-6)
+
+
+@pytest.mark.parametrize("failed", ["aileron_left", "stabilizer"])
+def test_zero_error_law_restores_the_healthy_closed_loop(failed) -> None:
+    rec = aeroftc.reconfigure(AC, failed)
+    pinv = rec.pseudo_inverse
+    assert pinv.eps < 1e-12
+    healthy = closed_loop_poles(reconfigured_loop(AC, LAW))
+    recon = closed_loop_poles(reconfigured_loop(AC, LAW, pinv.H, failed=failed))
+    _match(healthy, recon, 1e-6)
+
+
+def test_study_cases_and_verdicts() -> None:
+    st = reconfigured_cases(AC, "rudder", margins=True)
+    labels = [c.label for c in st.cases]
+    assert labels == ["healthy", "failed, no reconfiguration", "pseudo-inverse", "selected"]
+    healthy = st.case("healthy")
+    assert healthy.stable and healthy.disk.stable
+    # no yaw authority left: the sideslip integrator is cut off from the plant (pole at 0)
+    broken = st.case("failed, no reconfiguration")
+    assert not broken.stable and broken.disk.multiloop.alpha == 0.0
+    assert abs(broken.spectral_abscissa) < 1e-6
+    assert st.case("pseudo-inverse").stable            # B_f H = B: the healthy loop again
+    assert st.case("pseudo-inverse").disk.multiloop.alpha == pytest.approx(
+        healthy.disk.multiloop.alpha, rel=1e-6)
+    d = st.to_dict()
+    assert d["selected_xi"] == 4 and len(d["cases"]) == 4
+
+
+def test_study_with_xis_and_loop_margins() -> None:
+    st = reconfigured_cases(AC, "aileron_left", xis=[5], margins=False, loop_margins=True)
+    c = st.case("xi=5")
+    assert c.xi == 5 and c.disk is None
+    assert {m.name for m in c.loop_margins.channels} == {"rudder", "aileron", "elevator"}
+    assert "gain_margin_rudder" in c.row()
+
+
+def test_coverage_with_law_agrees_with_reconfigured_loop() -> None:
+    cov = aeroftc.coverage(AC, 1, eps_max_rel=0.25, law=LAW)
+    i = cov.index("aileron_left")
+    e = cov.entry(i)
+    loop = reconfigured_loop(AC, LAW, cov.H[i], failed="aileron_left")
+    assert e.stable is True
+    assert e.disk_margin == pytest.approx(disk_margins(loop).multiloop.alpha, rel=1e-12)
+    assert cov.entry(cov.index("rudder")).stable is None          # not compensable
+
+
+def test_bad_input() -> None:
+    with pytest.raises(LoopError, match="FlightLaw"):
+        reconfigured_loop(AC, np.eye(3))
+    with pytest.raises(ReconfigurationError, match="H"):
+        reconfigured_loop(AC, LAW, np.eye(3))
+    with pytest.raises(ReconfigurationError, match="FlightLaw"):
+        aeroftc.coverage(AC, 1, law="pid")
+    with pytest.raises(ReconfigurationError, match="Aircraft"):
+        aeroftc.coverage(AC.B, 1, law=LAW)
