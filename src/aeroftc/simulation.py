@@ -1182,13 +1182,13 @@ def _run_group(model: Aircraft, plant: _Plant, cases: list[_Case], dt: float,
                 continue
             a, b, cc, d = c.law.discrete(dt)
             k1 = a.shape[0]
-            mx, md, e = _measure_maps(model, c.law)
-            My = np.zeros((mx.shape[0], nv))                  # y = My v
-            My[:, :m] = mx
-            My += md @ Sd
+            meas_x, meas_d, chan = _measure_maps(model, c.law)
+            My = np.zeros((meas_x.shape[0], nv))              # y = My v
+            My[:, :m] = meas_x
+            My += meas_d @ Sd
             Xc = np.zeros((k1, nv))                           # xc = Xc v
             Xc[:, nz + n:nz + n + k1] = np.eye(k1)
-            G[s, :n] = e @ (cc @ Xc + d @ My)                 # u_fb = -G[:n] v
+            G[s, :n] = chan @ (cc @ Xc + d @ My)              # u_fb = -G[:n] v
             G[s, n:n + k1] = a @ Xc + b @ My                  # xc_next = G[n:] v
         ref_idx = np.where(lag, m + np.cumsum(lag) - 1, nz + np.arange(n))
         # v_{k+1} = A1 v_k + B1 w_k ; demand d_k = H (u_k - G_fb v_k) (or the allocator's)
