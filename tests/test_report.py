@@ -264,6 +264,34 @@ def check_margins(data: dict[str, Any]) -> int:
     return n
 
 
+def without_seconds(obj: Any) -> Any:
+    if isinstance(obj, dict):
+        return {k: without_seconds(v) for k, v in obj.items() if k != "seconds"}
+    if isinstance(obj, list):
+        return [without_seconds(v) for v in obj]
+    return obj
+
+
+def check_region(data: dict[str, Any]) -> int:
+    from aeroftc import methods
+    from aeroftc.regions import stability_region
+
+    loop = aeroftc.lateral_example()
+    reg = stability_region(loop, k1=(0.0, 10.0), k2=(0.0, 50.0), n=41)
+    want = without_seconds(reg.to_dict())
+    want["nominal_stable"] = reg.is_stable(1.0, 1.0)
+    want["methods_agree"] = all(reg.disagreement(m) == 0 for m in reg.methods)
+    n = assert_same(data, want)
+    # independently: closed-loop poles at grid nodes away from the boundary
+    far = np.argwhere(reg.boundary_distance() > 1.5)
+    rng = np.random.default_rng(7)
+    for i, j in far[rng.choice(len(far), size=8, replace=False)]:
+        k = [reg.k1[i], reg.k2[j]]
+        assert bool(data["stable"][i][j]) == methods.is_stable(loop.with_gains(k)), k
+    assert data["nominal_stable"] is methods.is_stable(loop)
+    return n
+
+
 CHECKERS: dict[str, Callable[[dict[str, Any]], int]] = {
     "model": check_model,
     "reconfiguration": check_reconfiguration,
@@ -271,6 +299,7 @@ CHECKERS: dict[str, Callable[[dict[str, Any]], int]] = {
     "front": check_front,
     "coverage": check_coverage,
     "lateral": check_lateral,
+    "region": check_region,
     "margins": check_margins,
 }
 

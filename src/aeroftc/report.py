@@ -814,6 +814,74 @@ def _lateral_section(inp: DemoInput) -> Section:
         data=data, notes=tuple(notes))
 
 
+def _without_timings(obj: Any) -> Any:
+    """``obj`` without its ``"seconds"`` entries (run times differ between runs; the section's
+    own time is in :attr:`Section.seconds`)."""
+    if isinstance(obj, Mapping):
+        return {k: _without_timings(v) for k, v in obj.items() if k != "seconds"}
+    if isinstance(obj, list | tuple):
+        return [_without_timings(v) for v in obj]
+    return obj
+
+
+def _region_section(inp: DemoInput) -> Section:
+    from .regions import stability_region
+
+    loop = inp.loop
+    reg = stability_region(loop, k1=REGION_K1, k2=REGION_K2, n=REGION_N)
+    names = reg.channel_names
+    rows: list[tuple[Cell, ...]] = [("exact D-decomposition", "—", reg.seconds,
+                                     "boundary curves where det(I + diag(k) L(jω)) = 0, one "
+                                     "closed-loop pole test per region")]
+    for mname, dom in reg.methods.items():
+        rows.append((mname, reg.disagreement(mname), dom.seconds, dom.note))
+    nominal = reg.is_stable(1.0, 1.0)
+    agree = all(reg.disagreement(m) == 0 for m in reg.methods)
+    data = _without_timings(reg.to_dict())
+    data["nominal_stable"] = nominal
+    data["methods_agree"] = agree
+    figures = []
+    plot = getattr(plots_module(), "plot_stability_region", None)
+    if plot is not None:
+        figures.append(ReportFigure("domain", f"Stability domain in the plane ({names[0]} gain, "
+                                    f"{names[1]} gain): exact boundary and every method.",
+                                    plot(reg)))
+    return Section(
+        id="region", title="Stability domain in the gain plane (paper 2, Fig. 3)",
+        summary=(f"{reg.stable.mean():.0%} of the ({names[0]}, {names[1]}) grid stable; every "
+                 "method agrees with the exact domain" if agree else
+                 "a method disagrees with the exact domain away from the boundary"),
+        intro=(f"Paper 2, Fig. 3: the stability domain of the lateral loop in the plane of the "
+               f"overall channel gains ({names[0]} on the x axis, {names[1]} on the y axis), "
+               "computed by several methods that coincide. Here: exactly by D-decomposition "
+               "(the determinant is bilinear in the two gains), and on the grid by each of "
+               "paper 2's methods independently."),
+        tables=(ReportTable("methods", "Each method against the exact domain: grid points "
+                            "farther than one cell from the boundary where it disagrees.",
+                            ("method", "disagreements", "seconds", "how"), tuple(rows)),
+                ReportTable("grid", f"The exact domain: 1 = stable, rows {names[0]} gain "
+                            f"(k1), columns {names[1]} gain (k2).",
+                            ("k1 \\ k2", *[f"{v:g}" for v in reg.k2]),
+                            tuple((float(k), *[int(s) for s in row])
+                                  for k, row in zip(reg.k1, reg.stable, strict=True)),
+                            show=False)),
+        figures=tuple(figures), data=data,
+        notes=("Paper 2 prints the figure but no numbers (nor its plant or gains): ours is the "
+               "same construction on aeroftc's lateral example; its claim that every method "
+               "gives the same domain is what the table checks.",
+               f"Grid {REGION_N} × {REGION_N} over {names[0]} gain {REGION_K1[0]:g}…"
+               f"{REGION_K1[1]:g}, {names[1]} gain {REGION_K2[0]:g}…{REGION_K2[1]:g} (modest, "
+               f"for a quick report; aeroftc.stability_region takes any grid). Nominal gains "
+               f"(1, 1): {'stable' if nominal else 'unstable'}."))
+
+
+def plots_module() -> Any:
+    """:mod:`aeroftc.plots` (imported late: numbers never need matplotlib)."""
+    from . import plots
+
+    return plots
+
+
 def _margins_section(inp: DemoInput) -> Section:
     from .margins import disk_margins
 
@@ -855,6 +923,9 @@ def _margins_section(inp: DemoInput) -> Section:
 SIMULATION_COMMAND = "stabilizer:step:-7.5@1"
 #: The same manoeuvre nose-down (the sign the paper does not show).
 OPPOSITE_SIGN_COMMAND = "stabilizer:step:2@1"
+REGION_K1 = (0.0, 10.0)
+REGION_K2 = (0.0, 50.0)
+REGION_N = 41
 SIMULATION_T_FINAL = 20.0
 SIMULATION_DT = 0.02
 COVERAGE_MAX_FAILURES = 2
@@ -875,6 +946,8 @@ SECTIONS: tuple[SectionSpec, ...] = (
                 _coverage_section),
     SectionSpec("lateral", "Lateral loop stability by every method (paper 2)", _lateral_section,
                 needs_loop=True),
+    SectionSpec("region", "Stability domain in the gain plane (paper 2, Fig. 3)",
+                _region_section, needs_loop=True),
     SectionSpec("margins", "Disk margins: one loop at a time and all loops at once",
                 _margins_section, needs_loop=True),
 )
