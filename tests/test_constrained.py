@@ -159,6 +159,21 @@ def test_paper_law_violates_limits_and_optimum_does_not() -> None:
     assert res.worst_case.min_deg[k] >= -1e-9 and res.within_limits
 
 
+def test_beats_the_paper_law_where_that_law_is_admissible() -> None:
+    """Nose-up stabilizer commands only (−12…0°), healthy channels × 0.1: paper 1's
+    selected law (ξ = 3) is admissible there, and the optimum must not be worse."""
+    ac = aeroftc.airliner()
+    lo, hi = failure_envelope(ac, "stabilizer", 0.1)
+    hi = hi.copy()
+    hi[2] = 0.0
+    rec = reconfigure(ac, "stabilizer", envelope=(lo, hi))
+    assert rec.selected.xi == 3 and rec.selected.within_limits     # the premise
+    res = reconfigure_within_limits(ac, "stabilizer", envelope=(lo, hi))
+    assert res.within_limits
+    assert res.eps <= rec.selected.eps + EPS_TOL
+    assert res.eps < 0.9 * rec.selected.eps                          # and clearly better here
+
+
 def test_unbounded_limits_give_the_unconstrained_minimum() -> None:
     B, _ = small_problem(3)
     inf = np.full(4, np.inf)
