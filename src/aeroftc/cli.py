@@ -459,6 +459,151 @@ def _print_method_law(method: str, rec: Any, law: Any) -> None:
     stdout.print(hf)
 
 
+@app.command("margins")
+@handle_errors
+def margins_cmd(
+    loop: Annotated[Path | None, typer.Option(
+        "--loop", help="Loop file (TOML, see aeroftc.load_loop); default: paper 2's lateral "
+        "loop (aeroftc.lateral_example).")] = None,
+    at: Annotated[str, typer.Option("--at", help="Where the perturbations sit: input, output "
+                                    "or both.")] = "input",
+    skew: Annotated[float, typer.Option("--skew", help="Disk skew σ: 0 balanced, 1 gain "
+                                        "increase (S), -1 (T).")] = 0.0,
+    json_out: JsonOpt = False,
+) -> None:
+    """Disk margins (Seiler, Packard & Gahinet 2020): each loop alone and all simultaneously."""
+    from .loop import lateral_example, load_loop
+    from .margins import disk_margins
+
+    lp = lateral_example() if loop is None else load_loop(loop)
+    dm = disk_margins(lp, at=at, skew=skew)
+    if json_out:
+        print_json(dm.to_dict())
+        return
+    table = Table(box=box.SIMPLE_HEAD, title=f"Disk margins of {lp.name} at the {at} "
+                  f"(skew σ = {skew:g})" + ("" if dm.stable else " — NOMINAL LOOP UNSTABLE"),
+                  caption="α: guaranteed disk margin (1/μ upper bound); α⁺: a destabilising "
+                          "perturbation of this size exists (1/μ lower bound)")
+    for col in ("kind", "channels", "α", "α⁺", "gain range", "±phase (deg)", "ω (rad/s)"):
+        table.add_column(col, justify="left" if col in ("kind", "channels") else "right",
+                         no_wrap=col == "kind")
+    for r in dm.rows():
+        kind = "one at a time" if r["kind"] == "loop-at-a-time" else "all at once"
+        table.add_row(kind, r["channels"], fmt(r["alpha"], 4), fmt(r["alpha_upper"], 4),
+                      f"[{fmt(r['gain_min'], 4)}, {fmt(r['gain_max'], 4)}]",
+                      fmt(r["phase_margin_deg"], 4), fmt(r["frequency"], 4))
+    stdout.print(table)
+
+
+def _short_reason(reason: str) -> str:
+    if "every surface" in reason:
+        return "all surfaces failed"
+    if "no effectiveness" in reason:
+        return "rank(B_f) = 0"
+    if "no law has power" in reason:
+        return "μ > μ_max for every ξ"
+    return "ε > ε_max within μ_max"
+
+
+@app.command("coverage")
+@handle_errors
+def coverage_cmd(
+    model: ModelOpt = None,
+    max_failures: Annotated[int, typer.Option("--max-failures", help="Largest number of "
+                                              "simultaneously failed surfaces.")] = 2,
+    mu_max: Annotated[float | None, typer.Option("--mu-max", help="Admissible power "
+                                                 "(default ‖B‖_F).")] = None,
+    eps_max: Annotated[float | None, typer.Option("--eps-max", help="Admissible error "
+                                                  "(absolute).")] = None,
+    eps_max_rel: Annotated[float | None, typer.Option(
+        "--eps-max-rel", help="Admissible error as a fraction of each set's ‖ΔB‖_F.")] = None,
+    with_law: Annotated[bool, typer.Option(
+        "--with-law", help="Close every reconfigured aircraft with aeroftc.airliner_law() and "
+        "report stability and the multiloop disk margin (about a second per set).")] = False,
+    csv_out: Annotated[Path | None, typer.Option("--csv", help="Write the table as CSV.")] = None,
+    plot: Annotated[Path | None, typer.Option("--plot", help="Write the heat map (PNG/SVG/PDF) "
+                                              "of single and double failures.")] = None,
+    value: Annotated[str, typer.Option("--value", help="Heat-map colour: worst_ratio, mu or "
+                                       "eps.")] = "worst_ratio",
+    force: Annotated[bool, typer.Option("--force", help="Replace existing --csv / --plot "
+                                        "files.")] = False,
+    json_out: JsonOpt = False,
+) -> None:
+    """Reconfigure every combination of up to K failed surfaces: compensable? within limits?"""
+    from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn
+
+    from .coverage import coverage
+
+    for opt, path in (("--csv", csv_out), ("--plot", plot)):
+        if path is not None and path.exists() and not force:
+            raise fail(f"{opt} {path}: file exists; pass --force to replace it")
+    if value not in ("worst_ratio", "mu", "eps"):
+        raise fail(f"--value {value!r}; expected worst_ratio, mu or eps")
+    ac = load_aircraft(model)
+    law = None
+    if with_law:
+        from .reconfigured import airliner_law
+
+        law = airliner_law(ac)
+    if law is None:
+        cov = coverage(ac, max_failures, mu_max=mu_max, eps_max=eps_max,
+                       eps_max_rel=eps_max_rel)
+    else:
+        progress = Progress(TextColumn("closing the loops"), BarColumn(),
+                            TextColumn("{task.completed}/{task.total}"), TimeElapsedColumn(),
+                            console=stderr, transient=True)
+        with progress:
+            task = progress.add_task("loops", total=None)
+
+            def step(done: int, total: int) -> None:
+                progress.update(task, completed=done, total=total)
+
+            cov = coverage(ac, max_failures, mu_max=mu_max, eps_max=eps_max,
+                           eps_max_rel=eps_max_rel, law=law, progress=step)
+    written: dict[str, str] = {}
+    if csv_out is not None:
+        cov.to_csv(csv_out)
+        written["csv"] = str(csv_out)
+    if plot is not None:
+        from .plots import plot_coverage
+
+        plot_coverage(cov, value=value).savefig(plot, dpi=120)
+        written["plot"] = str(plot)
+    if json_out:
+        d = cov.to_dict()
+        d["written"] = written
+        print_json(d)
+        return
+    table = Table(box=box.SIMPLE_HEAD, title=f"{ac.name}: {len(cov)} failure sets "
+                  f"(up to {cov.max_failures} surfaces), μ_max = {cov.mu_max:.4g}")
+    cols = ["failed", "rank", "ξ", "μ", "ε", "need/lim", "in lims"]
+    if law is not None:
+        cols += ["stable", "α disk"]
+    cols.append("note")
+    for c in cols:
+        table.add_column(c, justify="left" if c in ("failed", "note") else "right",
+                         no_wrap=c == "failed")
+    for e in cov.entries:
+        row = ["+".join(e.failed), str(e.rank),
+               "—" if e.selected_xi is None else str(e.selected_xi), fmt(e.mu, 4),
+               fmt(e.eps, 3), fmt(e.worst_case_ratio, 3),
+               "—" if e.within_limits is None else ("yes" if e.within_limits else "no")]
+        if law is not None:
+            row += ["—" if e.stable is None else ("yes" if e.stable else "NO"),
+                    fmt(e.disk_margin, 3)]
+        row.append("" if e.compensable else _short_reason(e.reason))
+        table.add_row(*row)
+    stdout.print(table)
+    s = cov.summary()
+    parts = [f"{k} failed: {s[f'{k}_compensable']}/{s[f'{k}_sets']} compensable, "
+             f"{s[f'{k}_within_limits']} within limits"
+             + (f", {s[f'{k}_stable']} stable" if law is not None else "")
+             for k in range(1, cov.max_failures + 1)]
+    stdout.print("; ".join(parts), highlight=False)
+    for key, path in written.items():
+        stdout.print(f"{key}: {path}", highlight=False)
+
+
 def main() -> None:  # pragma: no cover - console entry point convenience
     """Run the app (``python -m aeroftc``)."""
     app()

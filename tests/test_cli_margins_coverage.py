@@ -1,0 +1,80 @@
+"""`aeroftc margins` and `aeroftc coverage` through typer's CliRunner."""
+
+from __future__ import annotations
+
+import csv
+import io
+import json
+
+import pytest
+from typer.testing import CliRunner
+
+import aeroftc
+from aeroftc.cli import app
+
+runner = CliRunner()
+
+
+def run(*args: str):
+    return runner.invoke(app, list(args))
+
+
+def test_margins_table_and_json_match_the_library() -> None:
+    res = run("margins")
+    assert res.exit_code == 0, res.output
+    assert "all at once" in res.stdout and "rudder" in res.stdout
+    res = run("margins", "--json", "--at", "output")
+    assert res.exit_code == 0
+    obj = json.loads(res.stdout)
+    lib = aeroftc.disk_margins(aeroftc.lateral_example(), at="output")
+    assert obj["at"] == "output" and obj["stable"] is True
+    assert obj["multiloop"]["alpha"] == pytest.approx(lib.multiloop.alpha, rel=1e-9)
+    assert len(obj["loop_at_a_time"]) == 4
+
+
+def test_margins_loop_file(tmp_path) -> None:
+    path = tmp_path / "loop.toml"
+    aeroftc.save_loop(aeroftc.lateral_example(R_rudder=2.0), path)
+    res = run("margins", "--loop", str(path), "--json")
+    assert res.exit_code == 0, res.output
+    lib = aeroftc.disk_margins(aeroftc.lateral_example(R_rudder=2.0))
+    assert json.loads(res.stdout)["multiloop"]["alpha"] == pytest.approx(lib.multiloop.alpha,
+                                                                         rel=1e-9)
+
+
+@pytest.mark.parametrize("args, text", [
+    (("margins", "--at", "middle"), "at is"),
+    (("margins", "--loop", "missing.toml"), "missing.toml"),
+    (("coverage", "--max-failures", "9"), "max_failures"),
+    (("coverage", "--value", "colour"), "--value"),
+])
+def test_bad_input_one_line_no_traceback(args, text) -> None:
+    res = run(*args)
+    assert res.exit_code == 2
+    assert text in res.output and "Traceback" not in res.output
+
+
+def test_coverage_csv_plot_json(tmp_path) -> None:
+    c, p = tmp_path / "cov.csv", tmp_path / "cov.png"
+    res = run("coverage", "--eps-max-rel", "0.25", "--csv", str(c), "--plot", str(p),
+              "--value", "mu", "--json")
+    assert res.exit_code == 0, res.output
+    obj = json.loads(res.stdout)
+    assert obj["summary"]["1_sets"] == 8 and obj["summary"]["2_sets"] == 28
+    assert obj["summary"]["1_compensable"] == 7            # all but the rudder
+    assert obj["written"] == {"csv": str(c), "plot": str(p)}
+    rows = list(csv.DictReader(io.StringIO(c.read_text())))
+    assert len(rows) == 36
+    assert p.stat().st_size > 1000
+    # never overwrite without --force
+    res = run("coverage", "--csv", str(c))
+    assert res.exit_code == 2 and "--force" in res.output
+    res = run("coverage", "--csv", str(c), "--max-failures", "1", "--force")
+    assert res.exit_code == 0
+    assert len(c.read_text().splitlines()) == 1 + 8
+
+
+def test_coverage_table() -> None:
+    res = run("coverage", "--max-failures", "1", "--eps-max-rel", "0.25")
+    assert res.exit_code == 0, res.output
+    assert "stabilizer" in res.stdout and "7/8 compensable" in res.stdout
