@@ -18,7 +18,7 @@ import numpy as np
 import pytest
 import scipy.integrate
 import scipy.signal
-from hypothesis import given
+from hypothesis import given, settings
 from hypothesis import strategies as st
 
 import aeroftc
@@ -182,6 +182,28 @@ def test_rate_limited_lag_never_exceeds_the_rate_and_converges_to_the_continuous
     # cuts it 3.9x); the clip keeps the rate <= R, so while rate-limited the surface moves
     # R tau (1 - exp(-dt/tau)) ~ R dt (1 - dt/(2 tau)) per step, a little slower than R
     assert errs[1] < errs[0] / 3 and errs[1] < 0.01 * abs(amp)
+
+
+@settings(max_examples=25)
+@given(amps=st.lists(st.floats(-80, 80), min_size=3, max_size=3),
+       tau=st.sampled_from([0.0, 0.03, 0.2]), rate=st.sampled_from([np.inf, 15.0, 60.0]),
+       gain=st.floats(-3, 3))
+def test_deflections_never_leave_the_limits_or_exceed_the_rate(amps, tau, rate, gain) -> None:  # noqa: ANN001
+    # a property the model guarantees for any command, actuator and feedback
+    ac = with_actuators(tau=tau, rate=rate)
+    cmd = (f"aileron_left:sine:{amps[0]}:0.7@0.1,spoiler_left:doublet:{amps[1]}:0.4@0.2,"
+           f"stabilizer:step:{amps[2]}@0.3")
+    law = ControlLaw([[gain]], measure=["omega_x"], channels=["aileron_right"])
+    res = aeroftc.simulate(ac, cmd, failed="stabilizer", H="pinv", controller=law,
+                           t_final=2.0, dt=0.02)
+    lo, hi = AC.limits_deg
+    assert np.all(res.deflection_deg >= lo - 1e-9) and np.all(res.deflection_deg <= hi + 1e-9)
+    if np.isfinite(rate):
+        assert np.max(np.abs(np.diff(res.deflection_deg, axis=0))) <= rate * 0.02 * (1 + 1e-9)
+    for u, k in zip(res.limit_use, range(8), strict=True):
+        d = res.demand_deg[:-1, k]
+        outside = (d > hi[k] + 1e-9) | (d < lo[k] - 1e-9)
+        assert u.time_on_limit_s == pytest.approx(outside.sum() * 0.02)
 
 
 # ---------------------------------------------------------------------------
