@@ -604,6 +604,110 @@ def coverage_cmd(
         stdout.print(f"{key}: {path}", highlight=False)
 
 
+def _gain_range(text: str, opt: str) -> tuple[float, float]:
+    """``"LO:HI"`` → (lo, hi)."""
+    lo, sep, hi = text.partition(":")
+    try:
+        if not sep:
+            raise ValueError
+        out = (float(lo), float(hi))
+    except ValueError:
+        raise AeroftcError(f"{opt} {text!r}: expected LO:HI with two numbers, "
+                           f"e.g. {opt} 0:8") from None
+    if not (math.isfinite(out[0]) and math.isfinite(out[1]) and out[0] < out[1]):
+        raise AeroftcError(f"{opt} {text!r}: expected finite LO < HI, e.g. {opt} 0:8")
+    return out
+
+
+@app.command("region")
+@handle_errors
+def region_cmd(
+    k1: Annotated[str, typer.Option("--k1", help="Range LO:HI of the first channel's gain "
+                                    "(x axis).")],
+    k2: Annotated[str, typer.Option("--k2", help="Range LO:HI of the second channel's gain.")],
+    loop: Annotated[Path | None, typer.Option(
+        "--loop", help="Loop file (TOML, see aeroftc.load_loop); default: paper 2's lateral "
+        "loop (aeroftc.lateral_example).")] = None,
+    channels: Annotated[str | None, typer.Option(
+        "--channels", help="The two scaled channels, NAME,NAME or I,J (default the first "
+                           "two).")] = None,
+    n: Annotated[int, typer.Option("--n", help="Grid points per axis.")] = 201,
+    methods: Annotated[str, typer.Option(
+        "--methods", help="Paper 2's methods to run besides the exact D-decomposition: "
+                          "none, all, or a comma list of loop_at_a_time, return_difference, "
+                          "characteristic_loci, poles.")] = "none",
+    plot: Annotated[Path | None, typer.Option("--plot", help="Write the domain figure "
+                                              "(paper 2, Fig. 3) to this file.")] = None,
+    force: Annotated[bool, typer.Option("--force", help="Replace an existing --plot "
+                                        "file.")] = False,
+    json_out: JsonOpt = False,
+) -> None:
+    """Stability domain in the plane of two channel gains (paper 2, Fig. 3), exact."""
+    from rich.markup import escape
+
+    from .loop import lateral_example, load_loop
+    from .regions import METHODS, stability_region
+
+    if plot is not None and plot.exists() and not force:
+        raise fail(f"--plot {plot}: file exists; pass --force to replace it")
+    r1, r2 = _gain_range(k1, "--k1"), _gain_range(k2, "--k2")
+    lp = lateral_example() if loop is None else load_loop(loop)
+    chans: list[int | str] = [0, 1]
+    if channels is not None:
+        items = [c.strip() for c in channels.split(",") if c.strip()]
+        if len(items) != 2:
+            raise AeroftcError(f"--channels {channels!r}: expected two channels NAME,NAME or "
+                               f"I,J from {list(lp.channel_names)}")
+        chans = [int(c) if c.lstrip("-").isdigit() else c for c in items]
+    mtext = methods.strip().lower()
+    mlist = [] if mtext == "none" else list(METHODS) if mtext == "all" else \
+        [m.strip() for m in mtext.split(",") if m.strip()]
+    reg = stability_region(lp, k1=r1, k2=r2, channels=tuple(chans), n=n, methods=mlist)
+    written: dict[str, str] = {}
+    if plot is not None:
+        from .plots import plot_stability_region
+
+        plot_stability_region(reg).savefig(plot, dpi=120)
+        written["plot"] = str(plot)
+    if json_out:
+        d = reg.to_dict()
+        d["loop"] = lp.name
+        d["written"] = written
+        print_json(d)
+        return
+    c1, c2 = reg.channel_names
+    stdout.print(f"{lp.name}: gains of {c1} in [{r1[0]:g}, {r1[1]:g}] × {c2} in "
+                 f"[{r2[0]:g}, {r2[1]:g}], {reg.k1.size} × {reg.k2.size} grid — "
+                 f"{100 * reg.stable.mean():.1f} % stable, {reg.n_regions} regions, "
+                 f"{reg.seconds:.3g} s", highlight=False)
+    table = Table(box=box.SIMPLE_HEAD, title="Boundary curves (exact D-decomposition)")
+    for col in ("kind", "points", f"{c1} range", f"{c2} range", "ω range (rad/s)"):
+        table.add_column(col, justify="left" if col == "kind" else "right")
+    def span(x: np.ndarray) -> str:
+        return f"[{fmt(float(x.min()) + 0.0, 4)}, {fmt(float(x.max()) + 0.0, 4)}]"
+
+    for c in reg.boundary:
+        table.add_row(c.kind, str(c.k1.size), escape(span(c.k1)), escape(span(c.k2)),
+                      escape(span(c.omega)))
+    stdout.print(table)
+    if reg.methods:
+        mt = Table(box=box.SIMPLE_HEAD, title="Paper 2's methods on the same grid",
+                   caption="disagree: grid points farther than one cell from the exact "
+                           "boundary where the method's verdict differs")
+        for col in ("method", "stable %", "disagree", "time (s)"):
+            mt.add_column(col, justify="left" if col == "method" else "right")
+        for name, dom in reg.methods.items():
+            mt.add_row(escape(name), f"{100 * dom.stable.mean():.1f}",
+                       str(reg.disagreement(name)),
+                       f"{dom.seconds:.3g}")
+        stdout.print(mt)
+    if r1[0] <= 1.0 <= r1[1] and r2[0] <= 1.0 <= r2[1]:
+        stdout.print(f"nominal gains (1, 1): {'stable' if reg.is_stable(1.0, 1.0) else 'UNSTABLE'}",
+                     highlight=False)
+    for key, path in written.items():
+        stdout.print(f"{key}: {path}", highlight=False)
+
+
 def main() -> None:  # pragma: no cover - console entry point convenience
     """Run the app (``python -m aeroftc``)."""
     app()

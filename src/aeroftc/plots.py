@@ -19,7 +19,8 @@ if TYPE_CHECKING:
     from .simulation import SimulationResult
 
 __all__ = ["plot_power_error", "new_figure", "plot_coverage",
-           "plot_simulation", "plot_simulation_comparison", "plot_front"]
+           "plot_simulation", "plot_simulation_comparison", "plot_front",
+           "plot_stability_region"]
 
 
 def new_figure(*, nrows: int = 1, ncols: int = 1, figsize: tuple[float, float] = (6.4, 4.4),
@@ -315,4 +316,79 @@ def plot_front(front: object, rec: Reconfiguration | None = None, *,
                  f"{front.failure.label()}", fontsize=10)  # type: ignore[attr-defined]
     ax.legend(fontsize=7)  # type: ignore[attr-defined]
     ax.grid(True, which="both", alpha=0.3)  # type: ignore[attr-defined]
+    return fig
+
+
+_METHOD_STYLE = {
+    "loop_at_a_time": dict(marker="o", s=14, facecolors="none"),
+    "return_difference": dict(marker="x", s=12),
+    "characteristic_loci": dict(marker="+", s=18),
+    "poles": dict(marker=".", s=6),
+}
+
+
+def plot_stability_region(region: object, *, ax: object = None, methods: bool = True,
+                          nominal: tuple[float, float] | None = (1.0, 1.0)) -> Figure:
+    """Paper 2's Fig. 3: the stability domain in the plane of two channel gains.
+
+    The exact domain (D-decomposition) is shaded and its boundary drawn as
+    lines (solid: complex pair ``±jω``; dashed: real root ``s = 0`` / ``z = 1``;
+    dotted: ``z = −1`` or ``ω → ∞``); the boundary points each of paper 2's
+    methods found on the grid are overlaid with one marker per method, so
+    coinciding boundaries show as markers on the line.
+
+    Parameters
+    ----------
+    region : StabilityRegion
+        Result of :func:`aeroftc.stability_region`.
+    ax : matplotlib Axes, optional
+        Draw into these axes.
+    methods : bool
+        Overlay the methods' boundaries.
+    nominal : (float, float) or None
+        Mark this gain pair (default the nominal gains 1, 1).
+    """
+    if ax is None:
+        fig, ax = new_figure(figsize=(6.4, 5.0))
+    else:
+        fig = ax.figure  # type: ignore[attr-defined]
+    from matplotlib.colors import ListedColormap
+
+    k1, k2 = region.k1, region.k2  # type: ignore[attr-defined]
+    ax.pcolormesh(k1, k2, region.stable.T.astype(float),  # type: ignore
+                  cmap=ListedColormap(["#f4d6d6", "#d8ecd8"]), vmin=0, vmax=1,
+                  shading="nearest", rasterized=True)
+    styles = {"complex": "-", "real": "--", "nyquist": ":", "infinity": ":"}
+    seen = set()
+    for c in region.boundary:  # type: ignore[attr-defined]
+        label = None
+        if c.kind not in seen:
+            seen.add(c.kind)
+            label = {"complex": "exact boundary (pole pair ±jω)",
+                     "real": "exact boundary (real root s = 0)" if not region.discrete  # type: ignore
+                     else "exact boundary (z = 1)",
+                     "nyquist": "exact boundary (z = −1)",
+                     "infinity": "exact boundary (ω → ∞)"}[c.kind]
+        ax.plot(c.k1, c.k2, styles[c.kind], color="k", lw=1.3, label=label)  # type: ignore
+    if methods:
+        for i, (name, dom) in enumerate(region.methods.items()):  # type: ignore[attr-defined]
+            base = name.split("[")[0]
+            style = dict(_METHOD_STYLE.get(base, dict(marker="s", s=8)))
+            color = f"C{i}"
+            if style.get("facecolors") == "none":
+                style["edgecolors"] = color
+            else:
+                style["color"] = color
+            ax.scatter(dom.k1, dom.k2, label=name.replace("_", " "), zorder=3,  # type: ignore
+                       linewidths=0.8, **style)
+    if nominal is not None:
+        ax.plot([nominal[0]], [nominal[1]], "k*", ms=9, label="nominal gains")  # type: ignore
+    ax.set_xlim(k1[0], k1[-1])  # type: ignore[attr-defined]
+    ax.set_ylim(k2[0], k2[-1])  # type: ignore[attr-defined]
+    n1, n2 = region.channel_names  # type: ignore[attr-defined]
+    ax.set_xlabel(f"gain of the {n1} channel")  # type: ignore[attr-defined]
+    ax.set_ylabel(f"gain of the {n2} channel")  # type: ignore[attr-defined]
+    ax.set_title("Stability domain (green: stable) — exact and by each method",  # type: ignore
+                 fontsize=10)
+    ax.legend(fontsize=7, loc="upper right", framealpha=0.9)  # type: ignore[attr-defined]
     return fig
