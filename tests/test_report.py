@@ -256,7 +256,7 @@ def check_margins(data: dict[str, Any]) -> int:
     from aeroftc.margins import disk_margins
 
     loop = aeroftc.lateral_example()
-    res = {at: disk_margins(loop, at=at) for at in ("input", "output", "both")}
+    res = {at: disk_margins(loop, at=at) for at in ("input", "both")}
     n = assert_same(data, {at: dm.to_dict() for at, dm in res.items()})
     # what the theory guarantees: the multiloop margin is never larger than any single loop's
     for dm in res.values():

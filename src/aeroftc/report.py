@@ -886,7 +886,7 @@ def _margins_section(inp: DemoInput) -> Section:
     from .margins import disk_margins
 
     loop = inp.loop
-    results = {at: disk_margins(loop, at=at) for at in ("input", "output", "both")}
+    results = {at: disk_margins(loop, at=at) for at in MARGIN_CUTS}
     rows = []
     for at, dm in results.items():
         for r in dm.rows():
@@ -905,8 +905,8 @@ def _margins_section(inp: DemoInput) -> Section:
                "time. A disk margin α (Seiler, Packard & Gahinet 2020, as MATLAB diskmargin) "
                "lets every perturbed channel's gain and phase vary at once inside a disk; the "
                "multiloop margin perturbs all channels simultaneously (a μ problem, certified by "
-               "upper and lower bounds). At the plant inputs (the channels), at the plant "
-               "outputs (the sensors), and both at once."),
+               "upper and lower bounds). At the plant inputs (the channels), and at the plant "
+               "inputs and outputs (the sensors) at once."),
         tables=(ReportTable("disk_margins", "Disk margins of the lateral loop: α, the gain "
                             "range and the phase variation each tolerates (simultaneously), and "
                             "the frequency of the worst case.",
@@ -923,6 +923,8 @@ def _margins_section(inp: DemoInput) -> Section:
 SIMULATION_COMMAND = "stabilizer:step:-7.5@1"
 #: The same manoeuvre nose-down (the sign the paper does not show).
 OPPOSITE_SIGN_COMMAND = "stabilizer:step:2@1"
+#: Where the disk margins are taken (the outputs alone are in ``aeroftc.disk_margins``).
+MARGIN_CUTS = ("input", "both")
 REGION_K1 = (0.0, 10.0)
 REGION_K2 = (0.0, 50.0)
 REGION_N = 41
@@ -1124,6 +1126,14 @@ def _figure_bytes(fig: Figure, fmt: str) -> bytes:
     return buf.getvalue()
 
 
+def _freeze_layout(fig: Figure) -> None:
+    """Keep the layout the first save computed (constrained layout is half of a save's time;
+    positions are figure fractions and text sizes points, so they hold in every format)."""
+    engine = fig.get_layout_engine()
+    if engine is not None:
+        fig.set_layout_engine("none")
+
+
 _CSS = """
 body{font-family:system-ui,-apple-system,"Segoe UI",Roboto,"DejaVu Sans",sans-serif;
  max-width:1180px;margin:2em auto;padding:0 1.2em;color:#1b1f24;line-height:1.5}
@@ -1294,6 +1304,7 @@ def write_report(report: Report, out: str | os.PathLike[str], *, force: bool = F
             for f in s.figures:
                 key = f"{s.id}_{f.name}"
                 pngs[key] = _figure_bytes(f.figure, "png")
+                _freeze_layout(f.figure)
                 (stage / "figures" / f"{key}.png").write_bytes(pngs[key])
                 (stage / "figures" / f"{key}.svg").write_bytes(_figure_bytes(f.figure, "svg"))
                 fig_paths += [out / "figures" / f"{key}.png", out / "figures" / f"{key}.svg"]
