@@ -840,12 +840,11 @@ def _region_section(inp: DemoInput) -> Section:
     data = _without_timings(reg.to_dict())
     data["nominal_stable"] = nominal
     data["methods_agree"] = agree
-    figures = []
-    plot = getattr(plots_module(), "plot_stability_region", None)
-    if plot is not None:
-        figures.append(ReportFigure("domain", f"Stability domain in the plane ({names[0]} gain, "
-                                    f"{names[1]} gain): exact boundary and every method.",
-                                    plot(reg)))
+    figures = [ReportFigure("domain", f"Paper 2's Fig. 3: the stability domain in the plane "
+                            f"({names[0]} gain, {names[1]} gain), shaded from the exact "
+                            "boundary, with the boundary points each method found on the grid; "
+                            "the star is the nominal loop (1, 1).",
+                            plots_module().plot_stability_region(reg))]
     return Section(
         id="region", title="Stability domain in the gain plane (paper 2, Fig. 3)",
         summary=(f"{reg.stable.mean():.0%} of the ({names[0]}, {names[1]}) grid stable; every "
