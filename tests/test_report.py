@@ -515,3 +515,15 @@ def test_user_model_report(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> N
     assert res.exit_code == 2 and "--fail" in res.output
     res = runner.invoke(app, ["demo", "--fail", "wing", "--out", str(tmp_path / "y")])
     assert res.exit_code == 2 and "wing" in res.output and not (tmp_path / "y").exists()
+
+
+def test_interrupted_demo_says_so(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    """Ctrl-C during ``aeroftc demo``: one line, exit 130, no report and no temporary files."""
+    def interrupted(*args: object, **kwargs: object) -> None:
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(report_mod, "build_report", interrupted)
+    res = runner.invoke(app, ["demo", "--out", str(tmp_path / "r")])
+    assert res.exit_code == 130
+    assert "interrupted" in res.output and "Traceback" not in res.output
+    assert list(tmp_path.iterdir()) == []

@@ -251,13 +251,17 @@ def demo_cmd(
             done.append(spec.id)
             progress.console.print(f"  [green]✓[/] {spec.title} ({mark})", highlight=False)
 
-    with progress:
-        task = progress.add_task("starting…", total=len(SECTIONS) + 1)
-        report = build_report(ac, failed, lp, on_step=on_step)
-        progress.update(task, description="writing the report…")
-        files = write_report(report, out, force=force)
-        progress.advance(task)
-        progress.update(task, description="done")
+    try:
+        with progress:
+            task = progress.add_task("starting…", total=len(SECTIONS) + 1)
+            report = build_report(ac, failed, lp, on_step=on_step)
+            progress.update(task, description="writing the report…")
+            files = write_report(report, out, force=force)
+            progress.advance(task)
+            progress.update(task, description="done")
+    except KeyboardInterrupt:
+        raise fail(f"interrupted: {out} was not written (or was left as it was)",
+                   code=130) from None
     table = Table(title=report.title)
     table.add_column("section")
     table.add_column("result", overflow="fold")
