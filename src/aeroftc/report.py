@@ -444,16 +444,16 @@ def _reconfiguration_section(inp: DemoInput) -> Section:
                                                               rel=0, abs_=5e-5) else "differs"),
             ("its error ε", PAPER1["selected_eps"], sel.eps if sel else None,
              "the paper's ε is 100× smaller than ‖B − B_f H‖_F in every row"),
-            ("largest |H(0) − paper H(0)|", 0.0, h0_diff,
+            ("largest |H(0) − paper H(0)|", "(printed H(0))", h0_diff,
              "agrees to the printed digits" if h0_diff <= 5e-4 else "differs"),
-            ("largest |H(2) − paper H(2)|", 0.0, h2_diff,
+            ("largest |H(2) − paper H(2)|", "(printed H(2))", h2_diff,
              "agrees to the printed digits" if h2_diff <= 5e-5 else "differs"),
             ("aileron command, pseudo-inverse / selected", PAPER1["aileron_reduction_claim"],
              reduction, "from the stabilizer column of H"),
             ("pseudo-inverse: aileron need / limit", PAPER1["pseudo_inverse_aileron_claim"],
              float(np.max(pinv.worst_case.ratio[ail])) if pinv.worst_case else None,
-             "ours is the worst case over every command inside the limits, the paper's one "
-             "simulated manoeuvre"),
+             "ours: the worst case over every command inside the limits; the paper's: one "
+             "simulated manoeuvre (reproduced in the simulation section)"),
             ("selected law keeps every surface inside its limits", "yes (in Fig. 2)",
              sel.within_limits if sel else None,
              "over the whole command box the spoilers (0…55°) are asked for negative "
