@@ -431,9 +431,10 @@ def evaluate(sys: object, x: object) -> np.ndarray:
         if n == 1:
             out += (ss.C[:, 0][:, None, None] * ss.B[0, :][None, :, None]) / (s - ss.A[0, 0])
             return out
-        H, Q = _hessenberg_cached(ss)
-        Bt = Q.T @ ss.B
-        Ct = ss.C @ Q
+        H, Q, sca = _hessenberg_cached(ss)
+        # A = S (Q H Qᵀ) S⁻¹ with S = diag(sca): G = (C S Q)(sI − H)⁻¹(Qᵀ S⁻¹ B) + D
+        Bt = Q.T @ (ss.B / sca[:, None])
+        Ct = (ss.C * sca[None, :]) @ Q
         dual = p < m
         if dual:
             # G(s)^T = Bt^T (sI - H^T)^-1 Ct^T, and J H^T J (J: the flip) is upper Hessenberg
@@ -454,16 +455,22 @@ def evaluate(sys: object, x: object) -> np.ndarray:
     return out
 
 
-_HESS_CACHE: dict[int, tuple[object, tuple[np.ndarray, np.ndarray]]] = {}
+_HESS_CACHE: dict[int, tuple[object, tuple[np.ndarray, np.ndarray, np.ndarray]]] = {}
 
 
-def _hessenberg_cached(ss: StateSpaceData) -> tuple[np.ndarray, np.ndarray]:
-    """``scipy.linalg.hessenberg(A)`` once per (immutable) system object."""
+def _hessenberg_cached(ss: StateSpaceData) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Balancing scale ``sca`` and ``H, Q`` of the balanced A, once per (immutable) system."""
     key = id(ss)
     hit = _HESS_CACHE.get(key)
     if hit is not None and hit[0] is ss.A:
         return hit[1]
-    res = scipy.linalg.hessenberg(ss.A, calc_q=True)
+    # exact diagonal similarity scaling by powers of 2 first (LAPACK gebal without
+    # permutation): badly scaled A (Padé companion blocks, mixed units) would otherwise
+    # spread rounding errors of size eps‖A‖ into its small entries
+    _, (sca, _) = scipy.linalg.matrix_balance(ss.A, permute=False, separate=True)
+    Ab = ss.A * sca[None, :] / sca[:, None]
+    H, Q = scipy.linalg.hessenberg(Ab, calc_q=True)
+    res = (H, Q, sca)
     if len(_HESS_CACHE) > 64:
         _HESS_CACHE.clear()
     _HESS_CACHE[key] = (ss.A, res)
@@ -543,6 +550,9 @@ def pade_delay(tau: float, order: int) -> StateSpaceData:
     den_x = np.array(c[::-1])
     num_x = np.array([c[k] * (-1.0) ** k for k in range(order + 1)][::-1])
     a, b, cc, d = _siso_tf_to_ss(num_x, den_x, "Padé approximant")
+    # balance the companion form (its coefficients span ~ (2n)!/n!): exact power-of-2 scaling
+    _, (sca, _) = scipy.linalg.matrix_balance(a, permute=False, separate=True)
+    a, b, cc = a * sca[None, :] / sca[:, None], b / sca[:, None], cc * sca[None, :]
     return StateSpaceData(a / tau, b / tau, cc, d)
 
 

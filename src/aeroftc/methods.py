@@ -31,6 +31,7 @@ warning is added when it is too coarse to show what the refined grid shows.
 
 from __future__ import annotations
 
+import itertools
 import math
 from collections.abc import Callable
 from dataclasses import dataclass, field
@@ -63,7 +64,7 @@ METHODS = ("poles", "return_difference", "loop_at_a_time", "characteristic_loci"
 
 _PHASE_STEP = 0.2  # rad: largest phase change of a monitored function between grid points
 _LOGMAG_STEP = 0.35  # largest change of ln|f| between grid points
-_L_FLOOR = 1e-4  # l_i is monitored (and its crossings searched) only where |l_i| >= this
+_L_FLOOR = 1e-3  # l_i is monitored (and its crossings searched) only where |l_i| >= this
 _MAX_ROUNDS = 22  # refinement rounds (each halves the offending intervals)
 _MAX_POINTS = 400_000
 
@@ -167,7 +168,8 @@ def _characteristic_frequencies(loop: Loop) -> np.ndarray:
         mags += list(np.abs(np.log(cl.astype(complex))) / loop.dt)
     else:
         mags += list(np.abs(pol))
-        mags += list(np.abs(closed_loop_poles(loop)))
+        if not np.any(loop.delay > 0):  # (with delays these include the Padé poles)
+            mags += list(np.abs(closed_loop_poles(loop)))
         mags += [1.0 / t for t in loop.delay if t > 0]
     arr = np.array([x for x in mags if np.isfinite(x) and x > 1e-9])
     return arr if arr.size else np.array([1.0])
@@ -625,7 +627,7 @@ class ChannelMargins:
         ``min |1 + l_i(jω)|``: the distance of the Nyquist plot from −1.
     phase_crossings, gain_margins : ndarray
         Every −180° crossing (rad/s) and ``1/|l_i|`` there (like ``allmargin``),
-        excluding crossings where ``|l_i| < 1e-4``.
+        excluding crossings where ``|l_i| < 1e-3`` (gain factors above 1000).
     gain_crossings, phase_margins, delay_margins : ndarray
         Every crossover ``|l_i| = 1`` (rad/s), the phase margin (deg) and delay margin
         (s) there.
@@ -895,23 +897,47 @@ def _missed_crossings(w: np.ndarray, resp: np.ndarray, wp: np.ndarray, wg: np.nd
 # characteristic loci (eq. 13)
 
 
+def _relative_perms(prev: np.ndarray, cur: np.ndarray) -> np.ndarray:
+    """For each row k, the permutation ``c`` minimising ``Σ |prev[k, i] − cur[k, c[i]]|²``."""
+    N, m = prev.shape
+    if m == 1:
+        return np.zeros((N, 1), dtype=int)
+    if m <= 5:
+        perms = np.array(list(itertools.permutations(range(m))))  # (m!, m)
+        d = np.abs(prev[:, None, :] - cur[:, perms]) ** 2  # (N, m!, m)
+        with np.errstate(invalid="ignore"):
+            cost = np.nan_to_num(d.sum(axis=2), nan=np.inf)
+        return perms[np.argmin(cost, axis=1)]
+    out = np.tile(np.arange(m), (N, 1))
+    for k in range(N):
+        if np.isfinite(prev[k]).all() and np.isfinite(cur[k]).all():
+            _, out[k] = linear_sum_assignment(np.abs(prev[k][:, None] - cur[k][None, :]) ** 2)
+    return out
+
+
 def _track(E: np.ndarray) -> np.ndarray:
     """Order eigenvalue sets (N, m) so that each column varies continuously.
 
     Consecutive sets are matched by the assignment minimising the total squared
-    distance (Hungarian algorithm), so no two loci swap at near-crossings as
-    long as the grid resolves them.
+    distance (exhaustively for m ≤ 5, else the Hungarian algorithm), so no two
+    loci swap at near-crossings as long as the grid resolves them.  The best
+    matching of two sets does not depend on their labels, so all consecutive
+    matchings are computed at once and then composed.
     """
-    out = E.copy()
-    for k in range(1, E.shape[0]):
-        prev = out[k - 1]
-        cur = E[k]
-        if not (np.isfinite(prev).all() and np.isfinite(cur).all()):
-            continue
-        cost = np.abs(prev[:, None] - cur[None, :]) ** 2
-        _, col = linear_sum_assignment(cost)
-        out[k] = cur[col]
-    return out
+    N, m = E.shape
+    if N < 2 or m == 1:
+        return E.copy()
+    rel = _relative_perms(E[:-1], E[1:])  # row k: E[k+1][rel[k, i]] continues E[k][i]
+    # order[k] = rel[k-1][rel[k-2][... rel[0]]]: a prefix composition, by doubling
+    order = np.vstack([np.arange(m)[None], rel])  # order[k] starts as rel[k-1]
+    step = 1
+    while step < N:
+        # order[k] <- order[k] ∘ order[k - step] for k >= step
+        head = order[:-step]
+        tail = order[step:]
+        order = np.vstack([order[:step], np.take_along_axis(tail, head, axis=1)])
+        step *= 2
+    return np.take_along_axis(E, order, axis=1)
 
 
 @dataclass(frozen=True, eq=False)
@@ -969,6 +995,20 @@ class CharacteristicLoci:
 
 
 def _eig_stack(L: np.ndarray) -> np.ndarray:
+    """Eigenvalues of each L[:, :, k] → (N, m); closed form for m ≤ 2."""
+    m = L.shape[0]
+    if m == 1:
+        return L[0, 0][:, None].astype(complex)
+    if m == 2:
+        with np.errstate(all="ignore"):
+            tr2 = 0.5 * (L[0, 0] + L[1, 1])
+            det = L[0, 0] * L[1, 1] - L[0, 1] * L[1, 0]
+            r = np.sqrt(tr2 * tr2 - det + 0j)
+            a, b = tr2 + r, tr2 - r
+            # the smaller root from the product, to avoid cancellation
+            big = np.where(np.abs(a) >= np.abs(b), a, b)
+            small = np.where(big != 0, det / np.where(big != 0, big, 1.0), 0.0)
+        return np.stack([big, small], axis=1)
     Lt = np.moveaxis(L, 2, 0)
     out = np.full(Lt.shape[:2], complex(np.nan, np.nan))
     ok = np.isfinite(Lt).all(axis=(1, 2))
@@ -986,29 +1026,32 @@ def _refined_loci(an: _Analysis) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     pieces = []
     for pc in an.pieces:
         t = pc.t.copy()
-        L = pc.L.copy()
-        for _ in range(8):
-            E = _track(_eig_stack(L))
+        Eraw = _eig_stack(pc.L)
+        for _ in range(10):
+            E = _track(Eraw)
             d = np.abs(np.diff(E, axis=0))
-            scale = 0.1 * (1.0 + np.abs(E[:-1])) if E.shape[1] == 1 else np.minimum(
-                0.1 * (1.0 + np.abs(E[:-1])), 0.3 * _separation(E[:-1]))
+            scale = 0.1 * (1.0 + np.abs(E[:-1]))
+            if E.shape[1] > 1:
+                # steps well below the distance to the nearest other locus (so matching is
+                # unambiguous), but no finer than 1e-3: closer loci are a near-degeneracy
+                scale = np.minimum(scale, np.maximum(0.3 * _separation(E[:-1]), 1e-3))
             with np.errstate(invalid="ignore"):
-                bad = np.any(d > scale, axis=1)
+                # loci this small cannot reach -1: ignore their fine motion
+                big = np.abs(E[:-1]) > 1e-3
+                bad = np.any((d > scale) & big, axis=1)
             bad &= np.isfinite(d).all(axis=1)
-            # loci below the floor cannot reach -1: ignore their fine motion
-            bad &= np.any(np.abs(E[:-1]) > 1e-3, axis=1)
             if not bad.any() or t.size > _MAX_POINTS:
                 break
             idx = np.nonzero(bad)[0]
             tm = 0.5 * (t[idx] + t[idx + 1])
-            Lm = loop.transfer_at(pc.fn(tm))
+            Em = _eig_stack(loop.transfer_at(pc.fn(tm)))
             order = np.argsort(np.concatenate([t, tm]), kind="stable")
             t = np.concatenate([t, tm])[order]
-            L = np.concatenate([L, Lm], axis=2)[:, :, order]
-        pieces.append((pc.fn(t), np.full(t.size, pc.kind), L))
+            Eraw = np.concatenate([Eraw, Em], axis=0)[order]
+        pieces.append((pc.fn(t), np.full(t.size, pc.kind), Eraw))
     s = np.concatenate([p[0] for p in pieces])
     kind = np.concatenate([p[1] for p in pieces])
-    E = _track(_eig_stack(np.concatenate([p[2] for p in pieces], axis=2)))
+    E = _track(np.concatenate([p[2] for p in pieces], axis=0))
     res = (s, kind, E)
     an.loop._cache[key] = res
     return res
@@ -1152,6 +1195,44 @@ class OutputCut:
                 "warnings": list(self.warnings)}
 
 
+def _match_sets(small: np.ndarray, big: np.ndarray, norm: np.ndarray) \
+        -> tuple[np.ndarray, float, float]:
+    """Match each of the k eigenvalues in ``small`` (N, k) to one in ``big`` (N, q), greedily
+    by smallest distance (vectorised); returns ``big`` reordered (matched first), the largest
+    relative mismatch and the largest relative size of the unmatched ones."""
+    N, k = small.shape
+    q = big.shape[1]
+    d = np.abs(small[:, :, None] - big[:, None, :])
+    d = np.where(np.isfinite(d), d, np.inf)
+    taken = np.zeros((N, q), dtype=bool)
+    col = np.zeros((N, k), dtype=int)
+    used_row = np.zeros((N, k), dtype=bool)
+    err = np.zeros(N)
+    rows = np.arange(N)
+    for _ in range(k):
+        dd = np.where(used_row[:, :, None] | taken[:, None, :], np.inf, d)
+        flat = np.argmin(dd.reshape(N, -1), axis=1)
+        r, c = np.divmod(flat, q)
+        col[rows, r] = c
+        used_row[rows, r] = True
+        taken[rows, c] = True
+        e = dd.reshape(N, -1)[rows, flat] / np.maximum(1.0, np.abs(small[rows, r]))
+        err = np.maximum(err, np.where(np.isfinite(e), e, 0.0))
+    ordered = np.full(big.shape, complex(np.nan, np.nan))
+    ordered[:, :k] = np.take_along_axis(big, col, axis=1)
+    if q > k:
+        rest = np.argsort(taken, axis=1, kind="stable")[:, :q - k]
+        extra = np.take_along_axis(big, rest, axis=1)
+        ordered[:, k:] = extra
+        with np.errstate(invalid="ignore"):
+            rel = np.abs(extra).max(axis=1) / norm
+        extra_max = float(np.nanmax(rel)) if np.isfinite(rel).any() else math.nan
+    else:
+        extra_max = 0.0
+    fin = np.isfinite(small).all(axis=1) & np.isfinite(big).all(axis=1)
+    return ordered, float(err[fin].max()) if fin.any() else math.nan, extra_max
+
+
 def output_cut(loop: Loop, omega: object = None) -> OutputCut:
     """The output (state-vector) cut ``P K`` compared with the input cut ``K P``.
 
@@ -1192,23 +1273,9 @@ def output_cut(loop: Loop, omega: object = None) -> OutputCut:
     Eo = _eig_stack(Lo)  # (N, p)
     k = min(m, p)
     big, small = (Eo, Ei) if p >= m else (Ei, Eo)
-    ordered = np.full(big.shape, complex(np.nan, np.nan))
-    match_err = 0.0
-    extra_max = 0.0
     with np.errstate(all="ignore"):
         norm = np.maximum(1.0, np.abs(np.moveaxis(Lo if p >= m else Li, 2, 0)).sum(axis=(1, 2)))
-    for j in range(big.shape[0]):
-        if not (np.isfinite(big[j]).all() and np.isfinite(small[j]).all()):
-            continue
-        cost = np.abs(small[j][:, None] - big[j][None, :])
-        r, c = linear_sum_assignment(cost)
-        rest = np.setdiff1d(np.arange(big.shape[1]), c)
-        ordered[j, :k] = big[j, c[np.argsort(r)]]
-        ordered[j, k:] = big[j, rest]
-        match_err = max(match_err, float(np.max(cost[r, c] / np.maximum(1.0,
-                                                                          np.abs(small[j][r])))))
-        if rest.size:
-            extra_max = max(extra_max, float(np.max(np.abs(big[j, rest])) / norm[j]))
+        ordered, match_err, extra_max = _match_sets(small, big, norm)
     with np.errstate(all="ignore"):
         di = _safe_det(np.eye(m) + np.moveaxis(Li, 2, 0))
         do = _safe_det(np.eye(p) + np.moveaxis(Lo, 2, 0))

@@ -1,0 +1,194 @@
+"""Tests of aeroftc.lti: the Hessenberg frequency response, conversions, ZOH with delays, Padé.
+
+Independent references: python-control 0.10.2 (``StateSpace.frequency_response``,
+``c2d``), scipy (``cont2discrete``, ``expm``), closed forms (1/(s+1)^k, e^{-sτ}).
+"""
+
+from __future__ import annotations
+
+import math
+
+import control
+import numpy as np
+import pytest
+import scipy.signal
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from aeroftc.errors import LoopError
+from aeroftc.lti import (
+    StateSpaceData,
+    as_state_space,
+    block_diagonal,
+    evaluate,
+    frequency_response,
+    pade_delay,
+    sample_delay,
+    series,
+    zoh_discretize,
+)
+
+
+def _rel_err(a: np.ndarray, b: np.ndarray) -> float:
+    return float(np.max(np.abs(a - b) / np.maximum(np.abs(b), 1e-300)))
+
+
+def _pc_response(sys: control.StateSpace, w: np.ndarray) -> np.ndarray:
+    r = sys.frequency_response(w).complex
+    return np.asarray(r).reshape(sys.noutputs, sys.ninputs, w.size)
+
+
+@pytest.mark.parametrize("n, p, m", [(1, 1, 1), (2, 1, 1), (4, 2, 3), (7, 3, 2), (20, 2, 2),
+                                     (50, 4, 1), (30, 1, 5)])
+@pytest.mark.parametrize("seed", [0, 1])
+def test_equals_python_control(n: int, p: int, m: int, seed: int) -> None:
+    # python-control (without slycot) solves (jωI - A) x = B per frequency with LAPACK;
+    # both are backward stable, so the relative difference is a few eps times the
+    # conditioning of jωI - A; 1e-9 is the issue's accuracy bar.
+    rng = np.random.default_rng(seed + 100 * n)
+    sys = control.rss(n, p, m, strictly_proper=False)
+    w = np.concatenate([[0.0], np.logspace(-3, 3, 300)])
+    ours = frequency_response(sys, w)
+    assert ours.shape == (p, m, w.size)
+    assert _rel_err(ours, _pc_response(sys, w)) < 1e-9
+
+
+@pytest.mark.parametrize("n, p, m", [(3, 2, 2), (12, 1, 3), (25, 3, 1)])
+def test_discrete_equals_python_control(n: int, p: int, m: int) -> None:
+    sys = control.c2d(control.rss(n, p, m), 0.05)
+    w = np.linspace(0.0, math.pi / 0.05, 400)
+    assert _rel_err(frequency_response(sys, w), _pc_response(sys, w)) < 1e-9
+
+
+def test_defective_A_jordan_block() -> None:
+    # A = -I + N (one Jordan block of size 8): G(s) = 1/(s+1)^8 exactly.  Eigen-
+    # decomposition methods lose ~eps^(1/8) here; the Hessenberg solve keeps ~eps.
+    n = 8
+    A = -np.eye(n) + np.eye(n, k=1)
+    B = np.zeros((n, 1))
+    B[-1, 0] = 1.0
+    C = np.zeros((1, n))
+    C[0, 0] = 1.0
+    w = np.logspace(-2, 2, 200)
+    g = frequency_response(StateSpaceData(A, B, C, [[0.0]]), w)[0, 0]
+    assert _rel_err(g, 1.0 / (1j * w + 1.0) ** n) < 1e-12
+
+
+def test_double_integrator_and_pole_on_grid_gives_inf_without_warning() -> None:
+    g = StateSpaceData([[0.0, 1.0], [0.0, 0.0]], [[0.0], [1.0]], [[1.0, 0.0]], [[0.0]])
+    r = frequency_response(g, [0.0, 2.0])[0, 0]
+    assert not np.isfinite(r[0])
+    assert r[1] == pytest.approx(-0.25, rel=1e-14)
+
+
+def test_wide_system_uses_dual_and_agrees() -> None:
+    sys = control.rss(9, 1, 6)
+    w = np.logspace(-2, 2, 50)
+    assert _rel_err(frequency_response(sys, w), _pc_response(sys, w)) < 1e-9
+
+
+def test_evaluate_off_axis_matches_direct_solve() -> None:
+    rng = np.random.default_rng(3)
+    A, B, C = rng.normal(size=(5, 5)), rng.normal(size=(5, 2)), rng.normal(size=(3, 5))
+    D = rng.normal(size=(3, 2))
+    s = np.array([0.3 + 2j, -1.5 + 0.1j, 4.0 + 0j])
+    got = evaluate(StateSpaceData(A, B, C, D), s)
+    for k, sk in enumerate(s):
+        ref = C @ np.linalg.solve(sk * np.eye(5) - A, B) + D
+        assert np.allclose(got[:, :, k], ref, rtol=1e-12, atol=0)
+
+
+def test_static_gain_and_transfer_function_conversion() -> None:
+    K = np.array([[1.0, 2.0], [3.0, 4.0]])
+    r = frequency_response(K, [0.0, 5.0])
+    assert r.shape == (2, 2, 2) and np.all(r[:, :, 1] == K)
+    # MIMO transfer function (python-control cannot convert it without slycot)
+    G = control.tf([[[1.0], [1.0, 2.0]], [[3.0], [1.0, 0.0]]],
+                   [[[1.0, 1.0], [1.0, 3.0]], [[1.0, 2.0, 1.0], [1.0, 5.0]]])
+    w = np.logspace(-1, 1, 20)
+    ours = frequency_response(G, w)
+    ref = np.asarray(G.frequency_response(w).complex).reshape(2, 2, -1)
+    assert _rel_err(ours, ref) < 1e-12
+
+
+def test_improper_transfer_function_rejected() -> None:
+    with pytest.raises(LoopError, match="improper"):
+        as_state_space(control.tf([1.0, 0.0, 0.0], [1.0, 1.0]))
+
+
+def test_bad_inputs() -> None:
+    with pytest.raises(LoopError, match="non-finite"):
+        StateSpaceData([[np.nan]], [[1.0]], [[1.0]], [[0.0]])
+    with pytest.raises(LoopError, match="shape"):
+        StateSpaceData(np.eye(2), np.ones((3, 1)), np.ones((1, 2)), [[0.0]])
+    with pytest.raises(LoopError, match="expected a python-control"):
+        as_state_space("not a system")
+    with pytest.raises(LoopError, match="dt"):
+        StateSpaceData([[0.5]], [[1.0]], [[1.0]], [[0.0]], dt=-1.0)
+    with pytest.raises(LoopError, match="1-D"):
+        frequency_response(np.eye(2), np.ones((2, 2)))
+
+
+@given(st.floats(0.01, 2.0), st.integers(2, 10))
+@settings(max_examples=25, deadline=None)
+def test_pade_is_all_pass_and_accurate_at_low_frequency(tau: float, order: int) -> None:
+    g = pade_delay(tau, order)
+    w = np.linspace(0.0, 20.0, 200) / tau
+    r = frequency_response(g, w)[0, 0]
+    assert np.allclose(np.abs(r), 1.0, rtol=0, atol=1e-9)  # all-pass
+    low = w * tau < 0.5 * order  # well inside the approximation's range
+    # phase error of the [n/n] Padé approximant grows like (ωτ)^(2n+1); below ωτ = n/2
+    # it is far below 1e-3 rad for n >= 2
+    assert np.max(np.abs(np.angle(r[low] * np.exp(1j * w[low] * tau)))) < 1e-2
+    assert g.D[0, 0] == pytest.approx((-1.0) ** order)
+
+
+def test_zoh_matches_python_control() -> None:
+    sys = control.rss(5, 2, 3)
+    ours = zoh_discretize(as_state_space(sys), 0.1)
+    ref = control.c2d(sys, 0.1, "zoh")
+    assert np.allclose(ours.A, ref.A, rtol=1e-12, atol=1e-13)
+    assert np.allclose(ours.B, ref.B, rtol=1e-12, atol=1e-13)
+
+
+@pytest.mark.parametrize("tau", [0.0, 0.1, 0.23, 0.05, 0.37])
+def test_zoh_with_input_delay_matches_fine_simulation(tau: float) -> None:
+    # Independent reference: sample the continuous system at h = T/10 with scipy (ZOH), the
+    # input held constant over each T, delayed by tau = whole number of h steps.
+    T, sub = 0.1, 10
+    h = T / sub
+    rng = np.random.default_rng(7)
+    A = rng.normal(size=(3, 3)) - np.eye(3)
+    B = rng.normal(size=(3, 1))
+    C = rng.normal(size=(1, 3))
+    D = np.array([[0.4]])
+    Ad, Bd, *_ = scipy.signal.cont2discrete((A, B, C, D), h, method="zoh")
+    u = rng.normal(size=40)
+    shift = int(round(tau / h))
+    x = np.zeros(3)
+    y_ref = []
+    u_fine = np.repeat(u, sub)  # held over each T
+    u_del = np.concatenate([np.zeros(shift), u_fine])[: u_fine.size]
+    for k in range(u_fine.size):
+        if k % sub == 0:
+            y_ref.append(float((C @ x)[0] + D[0, 0] * u_del[k]))
+        x = Ad @ x + Bd[:, 0] * u_del[k]
+    g = zoh_discretize(StateSpaceData(A, B, C, D), T, input_delay=[tau])
+    xs = np.zeros(g.n_states)
+    y = []
+    for k in range(u.size):
+        y.append(float((g.C @ xs)[0] + g.D[0, 0] * u[k]))
+        xs = g.A @ xs + g.B[:, 0] * u[k]
+    assert np.allclose(y, y_ref, rtol=1e-10, atol=1e-12)
+
+
+def test_sample_delay_and_connections() -> None:
+    d = sample_delay(3, dt=0.1)
+    w = np.linspace(0.1, 30.0, 7)
+    assert np.allclose(frequency_response(d, w)[0, 0], np.exp(-3j * w * 0.1), atol=1e-13)
+    a = as_state_space(control.tf([1.0], [1.0, 1.0]))
+    b = as_state_space(control.tf([2.0], [1.0, 3.0]))
+    ser = frequency_response(series(a, b), w)[0, 0]
+    assert np.allclose(ser, 2.0 / ((1j * w + 1.0) * (1j * w + 3.0)), rtol=1e-13)
+    bd = frequency_response(block_diagonal([a, b]), w)
+    assert np.allclose(bd[1, 1], 2.0 / (1j * w + 3.0)) and np.all(bd[0, 1] == 0)
