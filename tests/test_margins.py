@@ -234,3 +234,25 @@ def test_bad_arguments(kw, match) -> None:
 def test_non_square_loop_transfer_rejected() -> None:
     with pytest.raises(LoopError, match="square"):
         disk_margins(np.ones((2, 1)))
+
+
+def test_satellite_worst_frequency_is_low_and_matches_brute_force() -> None:
+    # The worst frequency of the spinning satellite sits near 0.05 rad/s, below the
+    # open-loop poles (|p| = 10): alpha = 1/max_w mu(M(jw)) with mu by brute force over
+    # the phase of Q = diag(1, e^{j theta}) on a fine grid around the reported frequency.
+    m = disk_margins(satellite()).multiloop
+    a = 10.0
+    best = 0.0
+    for w in np.linspace(0.03, 0.08, 51):
+        s = 1j * w
+        P = np.array([[s - a * a, a * (s + 1)], [-a * (s + 1), s - a * a]]) / (s * s + a * a)
+        M = np.linalg.inv(np.eye(2) + P) - 0.5 * np.eye(2)
+        best = max(best, _brute_mu(M, 8192))
+    assert m.alpha == pytest.approx(1 / best, rel=1e-6)
+
+
+def test_disk_margin_plot() -> None:
+    from aeroftc.plots import plot_disk_margins
+
+    fig = plot_disk_margins(disk_margins(satellite()))
+    assert len(fig.axes[0].lines) >= 3

@@ -113,3 +113,20 @@ def test_bad_input() -> None:
         aeroftc.coverage(AC, 1, law="pid")
     with pytest.raises(ReconfigurationError, match="Aircraft"):
         aeroftc.coverage(AC.B, 1, law=LAW)
+
+
+def test_low_power_limit_selects_an_unstable_law() -> None:
+    # Both elevators failed: with mu_max = 0.3 paper 1's rule picks xi = 4, which gives
+    # up the pitch authority the damper needs — the phugoid (0.013 +- 0.199j) is back.
+    st = reconfigured_cases(AC, "elevator_left,elevator_right", mu_max=0.3, margins=False)
+    sel = st.case("selected")
+    assert sel.xi == 4 and not sel.stable
+    assert sel.spectral_abscissa == pytest.approx(0.0130, abs=2e-4)
+    assert st.case("pseudo-inverse").stable
+
+
+def test_reconfigured_plot() -> None:
+    from aeroftc.plots import plot_reconfigured
+
+    st = reconfigured_cases(AC, "aileron_left")
+    assert plot_reconfigured(st).axes

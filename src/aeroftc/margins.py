@@ -551,7 +551,7 @@ def _default_grid(loop: Loop, n_per_decade: int = 40) -> np.ndarray:
     mags = mags[np.isfinite(mags) & (mags > 1e-9)]
     if loop.dt is None and np.any(loop.delay > 0):
         mags = np.append(mags, 1.0 / loop.delay[loop.delay > 0])
-    lo = (mags.min() if mags.size else 1.0) / 100.0
+    lo = min(mags.min() if mags.size else 1.0, 1.0) / 1000.0
     hi = (mags.max() if mags.size else 1.0) * 100.0
     if wmax is not None:
         hi = wmax
@@ -561,7 +561,7 @@ def _default_grid(loop: Loop, n_per_decade: int = 40) -> np.ndarray:
     w = np.logspace(np.log10(lo), np.log10(hi), n)
     if loop.dt is not None:
         w[-1] = wmax
-    return w
+    return np.concatenate([[0.0], w])        # DC: the worst case is often there
 
 
 def _refine(fun: Any, w: np.ndarray, i: int, dt: float | None) -> tuple[float, float]:
@@ -571,6 +571,7 @@ def _refine(fun: Any, w: np.ndarray, i: int, dt: float | None) -> tuple[float, f
     best_w, best_v = float(w[i]), float(fun(w[i]))
     if hi <= lo:
         return best_w, best_v
+    lo = max(lo, hi * 1e-6)                  # log scale: step off ω = 0
     res = scipy.optimize.minimize_scalar(lambda x: -fun(math.exp(x)),
                                          bounds=(math.log(lo), math.log(hi)), method="bounded",
                                          options={"xatol": 1e-7})
@@ -747,9 +748,10 @@ def disk_margins(
         Where the perturbations sit: the plant inputs (the channels), the plant
         outputs, or both at once.
     omega : array_like, optional
-        Frequency grid (rad/s).  Default: log-spaced around the open-loop poles
-        (and up to the Nyquist frequency of a discrete loop), refined locally
-        around each minimum.
+        Frequency grid (rad/s).  Default: ω = 0 and 40 points per decade from
+        ``min(|p|, 1)/1000`` to ``100 max|p|`` over the open-loop poles ``p``
+        (and delays' ``1/τ``; up to the Nyquist frequency of a discrete loop),
+        refined locally around each minimum.
     refine : bool, optional
         Refine the worst frequency between grid points (default: True with the
         automatic grid, False with a given ``omega`` — then the minimum over the

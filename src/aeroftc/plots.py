@@ -20,7 +20,7 @@ if TYPE_CHECKING:
 
 __all__ = ["plot_power_error", "new_figure", "plot_coverage",
            "plot_simulation", "plot_simulation_comparison", "plot_front",
-           "plot_stability_region"]
+           "plot_stability_region", "plot_disk_margins", "plot_reconfigured"]
 
 
 def new_figure(*, nrows: int = 1, ncols: int = 1, figsize: tuple[float, float] = (6.4, 4.4),
@@ -391,4 +391,76 @@ def plot_stability_region(region: object, *, ax: object = None, methods: bool = 
     ax.set_title("Stability domain (green: stable) — exact and by each method",  # type: ignore
                  fontsize=10)
     ax.legend(fontsize=7, loc="upper right", framealpha=0.9)  # type: ignore[attr-defined]
+    return fig
+
+
+def plot_disk_margins(dm: object, *, ax: object = None, alpha_max: float = 3.0) -> Figure:
+    """Disk margin against frequency: each loop alone and all loops at once.
+
+    Curves ``α_i(ω) = 1/|M_ii(jω)|`` (one channel perturbed) and the multiloop
+    ``1/μ_upper(ω)`` of an :class:`aeroftc.DiskMargins` result; the minima
+    (the reported margins) are marked.  Values above ``alpha_max`` are clipped.
+    """
+    if ax is None:
+        fig, ax = new_figure()
+    else:
+        fig = ax.figure  # type: ignore[attr-defined]
+    w = np.asarray(dm.omega)  # type: ignore[attr-defined]
+    for i, lat in enumerate(dm.loop_at_a_time):  # type: ignore[attr-defined]
+        a = np.minimum(dm.loop_alpha[i], alpha_max)  # type: ignore[attr-defined]
+        ax.semilogx(w, a, lw=1.2, label=f"{lat.channels[0]} alone: α = {lat.alpha:.3g}")  # type: ignore
+        if np.isfinite(lat.frequency) and lat.alpha <= alpha_max:
+            ax.plot([lat.frequency], [lat.alpha], "o", ms=4, color=ax.lines[-1].get_color())  # type: ignore
+    m = dm.multiloop  # type: ignore[attr-defined]
+    ax.semilogx(w, np.minimum(dm.multiloop_alpha, alpha_max), "k--", lw=1.5,  # type: ignore
+                label=f"all at once: α = {m.alpha:.3g} (α⁺ = {m.alpha_upper:.3g})")
+    if np.isfinite(m.frequency) and m.alpha <= alpha_max:
+        ax.plot([m.frequency], [m.alpha], "ks", ms=6)  # type: ignore[attr-defined]
+    ax.set_ylim(0, alpha_max * 1.05)  # type: ignore[attr-defined]
+    ax.set_xlabel("ω (rad/s)")  # type: ignore[attr-defined]
+    ax.set_ylabel("disk margin α(ω)")  # type: ignore[attr-defined]
+    ax.set_title(f"Disk margins of {dm.name} at the {dm.at} (σ = {dm.skew:g})",  # type: ignore
+                 fontsize=9)
+    ax.grid(True, which="both", alpha=0.3)  # type: ignore[attr-defined]
+    ax.legend(fontsize=7)  # type: ignore[attr-defined]
+    return fig
+
+
+def plot_reconfigured(study: object, *, ax: object = None) -> Figure:
+    """Disk margins of each closed loop of an :class:`aeroftc.ReconfiguredStudy`.
+
+    Bars: the loop-at-a-time margin of every law channel and the multiloop
+    margin, per case (healthy, failed without reconfiguration, pseudo-inverse,
+    selected, each ξ); an unstable case is drawn at 0 and labelled.  The power
+    ``μ`` and error ``ε`` of each case's ``H`` are printed under its name.
+    """
+    if ax is None:
+        fig, ax = new_figure(figsize=(8.0, 4.4))
+    else:
+        fig = ax.figure  # type: ignore[attr-defined]
+    cases = [c for c in study.cases if c.disk is not None]  # type: ignore[attr-defined]
+    if not cases:
+        raise ValueError("the study has no disk margins; run reconfigured_cases(margins=True)")
+    names = [d.channels[0] for d in cases[0].disk.loop_at_a_time] + ["all at once"]
+    x = np.arange(len(cases))
+    width = 0.8 / len(names)
+    for j, nm in enumerate(names):
+        vals = []
+        for c in cases:
+            if nm == "all at once":
+                vals.append(c.disk.multiloop.alpha)
+            else:
+                vals.append(next(d.alpha for d in c.disk.loop_at_a_time if d.channels[0] == nm))
+        ax.bar(x + (j - (len(names) - 1) / 2) * width, np.minimum(vals, 2.5), width,  # type: ignore
+               label=nm, color="0.2" if nm == "all at once" else None)
+    labels = []
+    for c in cases:
+        extra = "" if np.isnan(c.mu) else f"\nμ={c.mu:.3g} ε={c.eps:.2g}"
+        labels.append(f"{c.label}{extra}" + ("" if c.stable else "\nUNSTABLE"))
+    ax.set_xticks(x, labels, fontsize=7)  # type: ignore[attr-defined]
+    ax.set_ylabel("disk margin α (input, σ = 0)")  # type: ignore[attr-defined]
+    ax.set_title(f"{study.model}, failed {'+'.join(study.failed)}: closed loop with "  # type: ignore
+                 f"{study.law}", fontsize=9)
+    ax.legend(fontsize=7, ncols=len(names))  # type: ignore[attr-defined]
+    ax.grid(True, axis="y", alpha=0.3)  # type: ignore[attr-defined]
     return fig

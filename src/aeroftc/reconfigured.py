@@ -53,9 +53,11 @@ __all__ = [
 ]
 
 #: Pitch damper of :func:`airliner_law` (ours): symmetric elevator
-#: ``e = −(K_q ω_z + K_theta (α + θ) + K_V V)``; found by a coarse search for the
-#: healthy closed loop's largest damping of the slowest mode.
-PITCH_DESIGN: dict[str, float] = {"K_q": -2.0, "K_theta": -5.0, "K_V": 0.1}
+#: ``e = −(K_q ω_z + K_theta (α + θ) + K_V V)``; picked on a coarse grid
+#: (K_q ∈ {−0.5, −1, −2, −4}, K_theta ∈ {−0.5, −1, −2, −5}, K_V ∈ {0, 0.05, 0.1, 0.2})
+#: for a large elevator-loop disk margin (1.59) with the slowest closed-loop mode at
+#: −0.14 1/s, so that the lateral loops, not this damper, set the multiloop margin.
+PITCH_DESIGN: dict[str, float] = {"K_q": -2.0, "K_theta": -1.0, "K_V": 0.0}
 
 
 @dataclass(frozen=True, eq=False)
