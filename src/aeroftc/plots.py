@@ -435,7 +435,7 @@ def plot_reconfigured(study: object, *, ax: object = None) -> Figure:
     ``μ`` and error ``ε`` of each case's ``H`` are printed under its name.
     """
     if ax is None:
-        fig, ax = new_figure(figsize=(8.0, 4.4))
+        fig, ax = new_figure(figsize=(9.0, 4.8))
     else:
         fig = ax.figure  # type: ignore[attr-defined]
     cases = [c for c in study.cases if c.disk is not None]  # type: ignore[attr-defined]
@@ -453,10 +453,14 @@ def plot_reconfigured(study: object, *, ax: object = None) -> Figure:
                 vals.append(next(d.alpha for d in c.disk.loop_at_a_time if d.channels[0] == nm))
         ax.bar(x + (j - (len(names) - 1) / 2) * width, np.minimum(vals, 2.5), width,  # type: ignore
                label=nm, color="0.2" if nm == "all at once" else None)
+    short = {"healthy": "healthy", "failed, no reconfiguration": "no reconf.",
+             "pseudo-inverse": "pinv ξ=0"}
     labels = []
     for c in cases:
-        extra = "" if np.isnan(c.mu) else f"\nμ={c.mu:.3g} ε={c.eps:.2g}"
-        labels.append(f"{c.label}{extra}" + ("" if c.stable else "\nUNSTABLE"))
+        name = short.get(c.label, f"selected ξ={c.xi}" if c.label == "selected" else
+                         c.label.replace("xi=", "ξ="))
+        extra = "" if np.isnan(c.mu) else f"\nμ={c.mu:.3g}\nε={c.eps:.2g}"
+        labels.append(f"{name}{extra}" + ("" if c.stable else "\nUNSTABLE"))
     ax.set_xticks(x, labels, fontsize=7)  # type: ignore[attr-defined]
     ax.set_ylabel("disk margin α (input, σ = 0)")  # type: ignore[attr-defined]
     ax.set_title(f"{study.model}, failed {'+'.join(study.failed)}: closed loop with "  # type: ignore
