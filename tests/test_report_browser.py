@@ -212,7 +212,8 @@ def test_report_renders_in_chromium(chromium: str, report_dir: Path) -> None:
                 const r = s.getBoundingClientRect(); return {ok: r.width > 0 && r.height > 0}; });
             return {imgs, svgs, title: document.title,
                     sections: document.querySelectorAll('section').length,
-                    tables: document.querySelectorAll('table').length,
+                    tables: document.querySelectorAll('section table').length,
+                    glance: document.querySelectorAll('nav table tbody tr').length,
                     scripts: document.scripts.length,
                     remote: [...document.querySelectorAll('[src]')].map(e => e.src)
                               .filter(s => !s.startsWith('data:'))};
@@ -231,6 +232,7 @@ def test_report_renders_in_chromium(chromium: str, report_dir: Path) -> None:
     assert state["sections"] == len(meta["sections"])
     assert state["tables"] == sum(t["show"] for s in meta["sections"].values()
                                   for t in s["tables"].values())
+    assert state["glance"] == len(meta["sections"])   # the summary table at the top
     assert meta["title"] == state["title"]
     png = shot.read_bytes()
     assert png[:8] == b"\x89PNG\r\n\x1a\n" and len(png) > 20_000

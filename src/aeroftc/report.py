@@ -1138,7 +1138,7 @@ body{font-family:system-ui,-apple-system,"Segoe UI",Roboto,"DejaVu Sans",sans-se
  max-width:1180px;margin:2em auto;padding:0 1.2em;color:#1b1f24;line-height:1.5}
 h1{font-size:1.7em;margin-bottom:.2em}h2{margin-top:2.2em;border-bottom:2px solid #d0d7de;
  padding-bottom:.2em}h3{font-size:1.05em;margin:1.4em 0 .4em}
-.meta{color:#57606a;font-size:.92em}nav ol{columns:2;font-size:.95em}
+.meta{color:#57606a;font-size:.92em}table.glance td{white-space:normal}
 table{border-collapse:collapse;margin:.6em 0 1.2em;font-size:.88em;display:block;
  overflow-x:auto;max-width:100%}
 th,td{border:1px solid #d0d7de;padding:.22em .5em;text-align:right;white-space:nowrap}
@@ -1182,6 +1182,10 @@ def _table_html(sec_id: str, t: ReportTable) -> str:
             f"<thead><tr>{head}</tr></thead><tbody>{''.join(body)}</tbody></table>")
 
 
+def _result_line(s: Section) -> str:
+    return f"skipped: {s.skipped}" if s.skipped else s.summary
+
+
 def render_html(report: Report, figures_png: Mapping[str, bytes]) -> str:
     """The self-contained HTML page; ``figures_png`` maps ``<section>_<name>`` to PNG bytes."""
     parts = [
@@ -1201,10 +1205,12 @@ def render_html(report: Report, figures_png: Mapping[str, bytes]) -> str:
         "Technologies 21(6), 2018. Paper 2: Bazhenov, Kozyaichev, Korolev, <i>Frequency methods "
         "for the stability of an aircraft with a multi-loop control system</i>, Control "
         "Sciences, 2019/2020.</p>",
-        "<nav><h3>Sections</h3><ol>"
-        + "".join(f'<li><a href="#{s.id}">{html.escape(s.title)}</a>'
-                  + (" (skipped)" if s.skipped else "") + "</li>" for s in report.sections)
-        + "</ol></nav>",
+        "<nav><h3>At a glance</h3><table class=glance><thead><tr><th>section</th>"
+        "<th>result</th></tr></thead><tbody>"
+        + "".join(f'<tr><td class=str><a href="#{s.id}">{html.escape(s.title)}</a></td>'
+                  f"<td class=text>{html.escape(_result_line(s))}</td></tr>"
+                  for s in report.sections)
+        + "</tbody></table></nav>",
     ]
     for s in report.sections:
         parts.append(f'<section id="{s.id}"><h2>{html.escape(s.title)}</h2>')
