@@ -237,7 +237,8 @@ class Coverage:
         return tuple(self.entry(i) for i in range(len(self)))
 
     def summary(self) -> dict[str, int]:
-        """Counts per number of failed surfaces: sets, compensable, within limits, stable."""
+        """Counts per number of failed surfaces: sets, compensable, within limits (and
+        stable, when the run had a control law)."""
         out: dict[str, int] = {}
         n_failed = self.failed_mask.sum(axis=1)
         for k in range(1, self.max_failures + 1):
@@ -248,8 +249,9 @@ class Coverage:
             out[f"{k}_sets"] = int(rows.sum())
             out[f"{k}_compensable"] = int(comp.sum())
             out[f"{k}_within_limits"] = int(wl.sum())
-            stable = np.array([s is True for s in self.stable])
-            out[f"{k}_stable"] = int((stable & comp).sum())
+            if any(s is not None for s in self.stable):      # only with a control law
+                stable = np.array([s is True for s in self.stable])
+                out[f"{k}_stable"] = int((stable & comp).sum())
         return out
 
     # -- export --------------------------------------------------------------
