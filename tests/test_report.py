@@ -80,12 +80,23 @@ def count_numbers(obj: Any) -> int:
     return int(isinstance(obj, int | float) and not isinstance(obj, bool))
 
 
+def shared_demo(factory: pytest.TempPathFactory) -> tuple[Path, str]:
+    """``aeroftc demo`` run once per test session (this module and the browser test share it):
+    the report directory and the terminal output."""
+    base = factory.getbasetemp() / "shared-demo"
+    out = base / "aeroftc-report"
+    if not (out / "index.html").exists():
+        base.mkdir(exist_ok=True)
+        res = runner.invoke(app, ["demo", "--out", str(out)])
+        assert res.exit_code == 0, res.output
+        (base / "output.txt").write_text(res.output, encoding="utf-8")
+    return out, (base / "output.txt").read_text(encoding="utf-8")
+
+
 @pytest.fixture(scope="module")
 def demo(tmp_path_factory: pytest.TempPathFactory) -> dict[str, Any]:
-    out = tmp_path_factory.mktemp("demo") / "aeroftc-report"
-    res = runner.invoke(app, ["demo", "--out", str(out)])
-    assert res.exit_code == 0, res.output
-    return {"out": out, "output": res.output,
+    out, output = shared_demo(tmp_path_factory)
+    return {"out": out, "output": output,
             "json": json.loads((out / "report.json").read_text(encoding="utf-8"))}
 
 

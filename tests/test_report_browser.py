@@ -23,8 +23,6 @@ from typing import Any
 
 import pytest
 
-from aeroftc.report import build_report, write_report
-
 CANDIDATES = ("/usr/bin/chromium", "/usr/lib/chromium/chromium", "chromium",
               "chromium-browser", "google-chrome")
 
@@ -193,12 +191,13 @@ def chromium() -> str:
 
 @pytest.fixture(scope="module")
 def report_dir(tmp_path_factory: pytest.TempPathFactory) -> Path:
-    out = tmp_path_factory.mktemp("browser") / "report"
-    write_report(build_report(), out)
-    return out
+    """The report of ``aeroftc demo``, made once per session (shared with test_report.py)."""
+    from test_report import shared_demo
+
+    return shared_demo(tmp_path_factory)[0]
 
 
-def test_report_renders_in_chromium(chromium: str, report_dir: Path) -> None:
+def test_report_renders_in_chromium(chromium: str, report_dir: Path, tmp_path: Path) -> None:
     meta = json.loads((report_dir / "report.json").read_text())
     n_figures = sum(len(s["figures"]) for s in meta["sections"].values())
     assert n_figures >= 1
@@ -218,7 +217,7 @@ def test_report_renders_in_chromium(chromium: str, report_dir: Path) -> None:
                     remote: [...document.querySelectorAll('[src]')].map(e => e.src)
                               .filter(s => !s.startsWith('data:'))};
         })()""")
-        shot = browser.screenshot(report_dir / "screenshot.png")
+        shot = browser.screenshot(tmp_path / "screenshot.png")
         errors = browser.errors()
     finally:
         browser.close()
