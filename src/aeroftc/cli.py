@@ -705,9 +705,10 @@ def region_cmd(
                        str(reg.disagreement(name)),
                        f"{dom.seconds:.3g}")
         stdout.print(mt)
-    if r1[0] <= 1.0 <= r1[1] and r2[0] <= 1.0 <= r2[1]:
-        stdout.print(f"nominal gains (1, 1): {'stable' if reg.is_stable(1.0, 1.0) else 'UNSTABLE'}",
-                     highlight=False)
+    from .methods import is_stable
+
+    stdout.print(f"nominal gains (1, 1): {'stable' if is_stable(lp) else 'UNSTABLE'} "
+                 "(closed-loop poles)", highlight=False)
     for key, path in written.items():
         stdout.print(f"{key}: {path}", highlight=False)
 

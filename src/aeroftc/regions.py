@@ -61,6 +61,7 @@ which a simultaneous increase of both gains by 2.07 destabilises (see
 
 from __future__ import annotations
 
+import itertools
 import math
 import time
 from collections.abc import Sequence
@@ -1224,22 +1225,21 @@ def _loci_turns(kk: np.ndarray, Lt: np.ndarray,
             _, q = _winding(f1 * f2, omega)
             return turns, q
         M = kk[:, None, :, None] * Lt[None]                             # (p, N, m, m)
-        lam = np.linalg.eigvals(M)
-        turns = np.zeros(p)
-        prev = lam[:, 0, :]
-        rows = np.arange(p)
-        for i in range(1, N):                                           # greedy tracking
-            cur = lam[:, i, :]
-            new = np.empty_like(cur)
-            free = np.ones(cur.shape, bool)
-            for j in range(m):
-                dist = np.where(free, np.abs(cur - prev[:, j:j + 1]), np.inf)
-                best = np.argmin(dist, axis=1)
-                new[:, j] = cur[rows, best]
-                free[rows, best] = False
-            turns += np.nansum(np.angle((1.0 + new) / (1.0 + prev)), axis=1) / math.pi
-            prev = new
-        _, q = _winding(np.prod(1.0 + lam, axis=2), omega)
+        f = 1.0 + np.linalg.eigvals(M)                                  # (p, N, m) raw order
+        ph = np.angle(f)
+        # pair the eigenvalues of consecutive frequencies by the permutation that moves them
+        # least (the order within one frequency is arbitrary; only the pairing matters)
+        best = np.full(f.shape[:1] + (N - 1,), np.inf)
+        inc = np.zeros_like(best)
+        for perm in itertools.permutations(range(m)):
+            nxt = f[:, 1:, list(perm)]
+            cost = np.sum(np.abs(nxt - f[:, :-1, :]), axis=2)
+            take = cost < best
+            best = np.where(take, cost, best)
+            step = np.sum(_wrap(ph[:, 1:, list(perm)] - ph[:, :-1, :]), axis=2)
+            inc = np.where(take, step, inc)
+        turns = np.nansum(inc, axis=1) / math.pi
+        _, q = _winding(np.prod(f, axis=2), omega)
         return turns, q
 
 
