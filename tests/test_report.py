@@ -303,6 +303,24 @@ def check_region(data: dict[str, Any]) -> int:
     return n
 
 
+def check_closed_loop(data: dict[str, Any]) -> int:
+    from aeroftc.reconfigured import reconfigured_cases
+
+    study = reconfigured_cases(aeroftc.airliner(), "stabilizer")
+    n = assert_same(data, study.to_dict())
+    labels = [c["case"] for c in data["cases"]]
+    assert labels == ["healthy", "failed, no reconfiguration", "pseudo-inverse", "selected"]
+    # independently: the healthy closed loop through H = I is python-control's feedback
+    import control
+
+    loop = study.cases[0].loop
+    L = loop.state_space(pade_order=aeroftc.loop.DEFAULT_PADE_ORDER)
+    cl = control.feedback(control.ss(L.A, L.B, L.C, L.D), np.eye(L.n_inputs))
+    assert float(np.max(cl.poles().real)) == pytest.approx(
+        data["cases"][0]["spectral_abscissa"], rel=1e-6)
+    return n
+
+
 CHECKERS: dict[str, Callable[[dict[str, Any]], int]] = {
     "model": check_model,
     "reconfiguration": check_reconfiguration,
@@ -312,6 +330,7 @@ CHECKERS: dict[str, Callable[[dict[str, Any]], int]] = {
     "lateral": check_lateral,
     "region": check_region,
     "margins": check_margins,
+    "closed_loop": check_closed_loop,
 }
 
 
@@ -497,7 +516,8 @@ def test_interrupted_write_leaves_no_half_report(tmp_path: Path, monkeypatch: py
 def test_user_model_report(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
     """--model/--fail: the same report on the user's model, no paper values, loop sections
     skipped with a note when no --loop is given."""
-    keep = {"model", "reconfiguration"} | {s.id for s in report_mod.SECTIONS if s.needs_loop}
+    keep = {"model", "reconfiguration"} | {s.id for s in report_mod.SECTIONS
+                                           if s.needs_loop or s.builtin_only}
     monkeypatch.setattr(report_mod, "SECTIONS",
                         tuple(s for s in report_mod.SECTIONS if s.id in keep))
     ac = aeroftc.airliner()
@@ -522,6 +542,8 @@ def test_user_model_report(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> N
     for spec in report_mod.SECTIONS:
         if spec.needs_loop:
             assert "--loop" in data["sections"][spec.id]["skipped"]
+        elif spec.builtin_only:
+            assert "flight law" in data["sections"][spec.id]["skipped"]
     res = runner.invoke(app, ["demo", "--model", str(path), "--out", str(tmp_path / "x")])
     assert res.exit_code == 2 and "--fail" in res.output
     res = runner.invoke(app, ["demo", "--fail", "wing", "--out", str(tmp_path / "y")])

@@ -231,12 +231,14 @@ class DemoInput:
 @dataclass(frozen=True)
 class SectionSpec:
     """A section builder: ``build(inp) -> Section``; ``needs_loop`` sections are skipped
-    (with a note) for a user's model given without a loop."""
+    (with a note) for a user's model given without a loop, ``builtin_only`` sections (which
+    need aeroftc's flight law for the airliner) for any user model."""
 
     id: str
     title: str
     build: Callable[[DemoInput], Section]
     needs_loop: bool = False
+    builtin_only: bool = False
 
 
 @dataclass(frozen=True)
@@ -881,6 +883,50 @@ def plots_module() -> Any:
     return plots
 
 
+def _closed_loop_section(inp: DemoInput) -> Section:
+    from .reconfigured import reconfigured_cases
+
+    study = reconfigured_cases(inp.aircraft, inp.failed)
+    rows = []
+    for c in study.cases:
+        dm = c.disk
+        rows.append((c.label, c.xi, c.mu, c.eps, c.stable, c.spectral_abscissa,
+                     None if dm is None else dm.multiloop.alpha,
+                     None if dm is None else dm.multiloop.gain_range[0],
+                     None if dm is None else dm.multiloop.gain_range[1],
+                     None if dm is None else dm.multiloop.phase_margin_deg))
+    healthy = study.cases[0]
+    same = all(np.allclose(np.sort_complex(c.poles), np.sort_complex(healthy.poles))
+               for c in study.cases)
+    notes = ["The flight law (aeroftc.airliner_law: paper 2's lateral law plus a pitch damper on "
+             "the elevators; gains ours, paper 1 prints no law) acts through u_p = H u, so the "
+             "loop sees the reconfigured effectiveness B_f H."]
+    if same:
+        notes.append("Every case has the same closed-loop poles: the law never commands the "
+                     "failed channel, so redistributing that channel's command (the only column "
+                     "of H that changes) leaves the loop as it is. Reconfiguration matters here "
+                     "for the pilot's commands — see the simulation section.")
+    fig = plots_module().plot_reconfigured(study)
+    n_stable = sum(c.stable for c in study.cases)
+    return Section(
+        id="closed_loop", title="The reconfigured aircraft in closed loop (paper 1 × paper 2)",
+        summary=f"{n_stable} of {len(study.cases)} closed loops stable; multiloop disk margin "
+                + ", ".join(f"{c.label} {c.disk.multiloop.alpha:.3g}" for c in study.cases
+                            if c.disk is not None),
+        intro=("Paper 1 reconfigures the effectiveness but never closes the loop; paper 2 "
+               "analyses loops but not failures. Here a flight law is closed around the "
+               "aircraft through each reconfiguration law — healthy, failed without "
+               "reconfiguration, pseudo-inverse, selected — and each closed loop's poles and "
+               "multiloop disk margin are computed."),
+        tables=(ReportTable("cases", "Each closed loop: the law H, its power and error, "
+                            "stability, and the multiloop input disk margin.",
+                            ("case", "ξ", "μ", "ε", "stable", "largest Re s", "disk α",
+                             "gain min ×", "gain max ×", "phase ± (deg)"), tuple(rows)),),
+        figures=(ReportFigure("disk_margins", "Disk margins of every closed loop: each law "
+                              "channel alone and all at once.", fig),),
+        data=study.to_dict(), notes=tuple(notes))
+
+
 def _margins_section(inp: DemoInput) -> Section:
     from .margins import disk_margins
 
@@ -951,6 +997,8 @@ SECTIONS: tuple[SectionSpec, ...] = (
                 _region_section, needs_loop=True),
     SectionSpec("margins", "Disk margins: one loop at a time and all loops at once",
                 _margins_section, needs_loop=True),
+    SectionSpec("closed_loop", "The reconfigured aircraft in closed loop (paper 1 × paper 2)",
+                _closed_loop_section, builtin_only=True),
 )
 
 
@@ -1030,6 +1078,10 @@ def build_report(
             sec = Section(id=spec.id, title=spec.title, skipped=(
                 "no feedback loop was given: pass --loop FILE (or loop=...) to analyse the "
                 "stability of your own control system"))
+        elif spec.builtin_only and not inp.builtin:
+            sec = Section(id=spec.id, title=spec.title, skipped=(
+                "needs a flight law for your aircraft: in Python, "
+                "aeroftc.reconfigured_cases(model, failed, law) with an aeroftc.FlightLaw"))
         else:
             sec = spec.build(inp)
         sec = _with_seconds(sec, time.perf_counter() - t)
