@@ -560,3 +560,22 @@ def test_interrupted_demo_says_so(tmp_path: Path, monkeypatch: pytest.MonkeyPatc
     assert res.exit_code == 130
     assert "interrupted" in res.output and "Traceback" not in res.output
     assert list(tmp_path.iterdir()) == []
+
+
+def test_a_section_that_cannot_be_computed_is_skipped_with_the_reason(
+        monkeypatch: pytest.MonkeyPatch) -> None:
+    """A user's model may not suit every section (e.g. limits that exclude 0): that section
+    says why, the others are built."""
+    from aeroftc.errors import ReconfigurationError
+
+    def refuse(inp: object) -> report_mod.Section:
+        raise ReconfigurationError("the envelope of channel 'x' is unbounded;\n give one")
+
+    specs = [s for s in report_mod.SECTIONS if s.id in ("model", "reconfiguration")]
+    specs.insert(1, report_mod.SectionSpec("bad", "A bad section", refuse))
+    monkeypatch.setattr(report_mod, "SECTIONS", tuple(specs))
+    rep = report_mod.build_report()
+    assert [s.id for s in rep.sections] == ["model", "bad", "reconfiguration"]
+    assert rep.section("bad").skipped == ("cannot be computed for this input: the envelope of "
+                                          "channel 'x' is unbounded; give one")
+    assert rep.section("reconfiguration").skipped is None

@@ -1083,7 +1083,11 @@ def build_report(
                 "needs a flight law for your aircraft: in Python, "
                 "aeroftc.reconfigured_cases(model, failed, law) with an aeroftc.FlightLaw"))
         else:
-            sec = spec.build(inp)
+            try:
+                sec = spec.build(inp)
+            except ValueError as exc:  # every aeroftc input error is a ValueError
+                sec = Section(id=spec.id, title=spec.title, skipped=(
+                    f"cannot be computed for this input: {' '.join(str(exc).split())}"))
         sec = _with_seconds(sec, time.perf_counter() - t)
         sections.append(sec)
         if on_step:
