@@ -175,9 +175,21 @@ def _characteristic_frequencies(loop: Loop) -> np.ndarray:
     return arr if arr.size else np.array([1.0])
 
 
+def _sub_loop_poles(loop: Loop) -> np.ndarray:
+    """Closed-loop poles of every loop with one channel open (the poles of the l_i)."""
+    if loop.n_channels == 1:
+        return np.zeros(0, dtype=complex)
+    return np.concatenate([closed_loop_poles(loop.with_gains(0.0, channels=i))
+                           for i in range(loop.n_channels)])
+
+
 def _axis_poles(loop: Loop) -> list[tuple[float, float]]:
-    """Open-loop poles on the stability boundary: (ω0 >= 0, spread) clusters."""
-    pol = loop.open_loop_poles()
+    """Poles on the stability boundary to indent around: (ω0 >= 0, spread) clusters.
+
+    The open-loop poles on the boundary, and also those of the sub-loops with one channel
+    open (a marginally stable sub-loop puts a pole of ``l_i`` on the contour).
+    """
+    pol = np.concatenate([loop.open_loop_poles(), _sub_loop_poles(loop)])
     tol = _pole_tol(pol)
     if loop.is_discrete:
         on = np.abs(np.abs(pol) - 1.0) <= tol
@@ -707,25 +719,55 @@ class LoopMargins:
 
 
 def _l_at(loop: Loop, w: np.ndarray, i: int) -> np.ndarray:
-    x = (1j * w)
-    _, _, _, lval = _monitor(loop, x)
-    return lval[i]
+    """``l_i(jω)``: channel i broken, the others closed (eq. 11 with W^u = −L)."""
+    Lt = np.moveaxis(loop.transfer_at(1j * np.asarray(w, dtype=float)), 2, 0)
+    m = Lt.shape[1]
+    if m == 1:
+        return Lt[:, 0, 0]
+    o = [k for k in range(m) if k != i]
+    with np.errstate(all="ignore"):
+        x = _safe_solve(np.eye(m - 1) + Lt[:, o][:, :, o], Lt[:, o, i][:, :, None])
+        return Lt[:, i, i] - np.einsum("Nj,Nj->N", Lt[:, i, o], x[:, :, 0])
 
 
 def _bisect(fun: Callable[[np.ndarray], np.ndarray], a: np.ndarray, b: np.ndarray,
             fa: np.ndarray) -> np.ndarray:
-    """Vectorised bisection of sign changes of ``fun`` on brackets [a, b]."""
-    a, b, fa = a.copy(), b.copy(), fa.copy()
-    for _ in range(60):
-        mid = 0.5 * (a + b)
-        fm = fun(mid)
-        left = np.sign(fm) == np.sign(fa)
-        a = np.where(left, mid, a)
-        fa = np.where(left, fm, fa)
-        b = np.where(left, b, mid)
-        if np.all(b - a <= 4e-16 * np.maximum(np.abs(a), 1e-300)):
+    """Roots of ``fun`` in the sign-change brackets [a, b], all at once.
+
+    The Illinois variant of regula falsi (superlinear, never leaves the bracket),
+    with a bisection step whenever an iterate would fall outside; stops at a
+    relative bracket width of a few eps.
+    """
+    a = a.astype(float).copy()
+    b = b.astype(float).copy()
+    fa = fa.astype(float).copy()
+    fb = fun(b).astype(float)
+    side = np.zeros(a.size, dtype=int)
+    done = (fb == 0) | (np.abs(b - a) <= 4e-16 * np.abs(b))
+    root = np.where(fb == 0, b, 0.5 * (a + b))
+    for _ in range(100):
+        act = ~done
+        if not act.any():
             break
-    return 0.5 * (a + b)
+        aa, bb, fA, fB = a[act], b[act], fa[act], fb[act]
+        with np.errstate(all="ignore"):
+            c = bb - fB * (bb - aa) / (fB - fA)
+        lo, hi = np.minimum(aa, bb), np.maximum(aa, bb)
+        outside = ~np.isfinite(c) | (c <= lo) | (c >= hi)
+        c = np.where(outside, 0.5 * (aa + bb), c)
+        fc = fun(c).astype(float)
+        same = np.sign(fc) == np.sign(fB)
+        # c replaces b; if the sign did not change, a stays and its value is halved
+        new_a = np.where(same, aa, bb)
+        new_fa = np.where(same, fA * np.where(side[act] == 1, 0.5, 1.0), fB)
+        side[act] = np.where(same, 1, 0)
+        a[act], fa[act], b[act], fb[act] = new_a, new_fa, c, fc
+        root[act] = c
+        fin = (fc == 0) | (np.abs(b[act] - a[act]) <= 4e-16 * np.maximum(np.abs(c), 1e-300)) \
+            | ~np.isfinite(fc)
+        idx = np.nonzero(act)[0]
+        done[idx[fin]] = True
+    return root
 
 
 def _crossings(loop: Loop, an: _Analysis, i: int) -> tuple[np.ndarray, np.ndarray,
@@ -781,6 +823,31 @@ def _crossings(loop: Loop, an: _Analysis, i: int) -> tuple[np.ndarray, np.ndarra
     lg = _l_at(loop, wg, i) if wg.size else np.zeros(0, complex)
     sel = lp.real < 0
     return wp[sel], lp[sel], wg, lg
+
+
+def _channel_count(an: _Analysis, i: int) -> tuple[int, int, int, bool, list[str]]:
+    """Nyquist count of loop i broken, the others closed: (P_i, N_i, Z_i, stable, warnings).
+
+    ``P_i`` (unstable poles of ``l_i`` = closed-loop poles of the loop with channel
+    i open) from the generalised Nyquist count of ``det(I + L_oo)``; then
+    ``Z_i = P_i − N_i`` with ``N_i`` the encirclements of −1 by ``l_i``.
+    """
+    loop = an.loop
+    warnings = []
+    if loop.n_channels == 1:
+        Pi = an.open_unstable
+    else:
+        Nsub, _ = _winding(an.sub_det[i])
+        Pi = an.open_unstable - Nsub
+        if _unresolved(an, an.sub_det[i]):
+            warnings.append(f"channel {loop.channel_names[i]!r}: with it open, the other "
+                            "loops have a closed-loop pole on the stability boundary")
+    one_l = 1.0 + an.l[i]
+    Ni, raw = _winding(one_l)
+    why = _unresolved(an, one_l)
+    Zi = Pi - Ni
+    stable_i = Zi == 0 and why is None and abs(raw - Ni) <= 0.05
+    return Pi, Ni, Zi, bool(stable_i), warnings
 
 
 def loop_margins(loop: Loop, omega: object = None) -> LoopMargins:
@@ -840,20 +907,8 @@ def loop_margins(loop: Loop, omega: object = None) -> LoopMargins:
         else:
             pm = pmw = dm = dmw = math.nan
             pm, dm = math.inf, math.inf
-        # Nyquist count of this broken loop: P_i from det(I + L_oo), then 1 + l_i
-        if m == 1:
-            Pi = an.open_unstable
-        else:
-            Nsub, raw_sub = _winding(an.sub_det[i])
-            Pi = an.open_unstable - Nsub
-            if _unresolved(an, an.sub_det[i]):
-                warnings.append(f"channel {loop.channel_names[i]!r}: with it open, the other "
-                                "loops have a closed-loop pole on the stability boundary")
-        one_l = 1.0 + an.l[i]
-        Ni, raw = _winding(one_l)
-        why = _unresolved(an, one_l)
-        Zi = Pi - Ni
-        stable_i = Zi == 0 and why is None and abs(raw - Ni) <= 0.05
+        Pi, Ni, Zi, stable_i, w_i = _channel_count(an, i)
+        warnings += w_i
         ok = np.isfinite(an.l[i, ax])
         sm = float(np.min(np.abs(1.0 + an.l[i, ax][ok]))) if ok.any() else math.nan
         if user is None:
@@ -1063,6 +1118,27 @@ def _separation(E: np.ndarray) -> np.ndarray:
     return np.min(d, axis=2)
 
 
+def _locus_crossings(loop: Loop, wa: np.ndarray, wb: np.ndarray, la: np.ndarray,
+                     lb: np.ndarray) -> np.ndarray:
+    """Real parts where loci cross the real axis inside [wa, wb] (bisection on Im λ; at
+    each midpoint the eigenvalue continuing the locus is the one nearest the chord)."""
+    if wa.size == 0:
+        return np.zeros(0)
+    wa, wb, la, lb = wa.copy(), wb.copy(), la.copy(), lb.copy()
+    for _ in range(55):
+        wm = 0.5 * (wa + wb)
+        E = _eig_stack(loop.frequency_response(wm))  # (K, m)
+        guess = 0.5 * (la + lb)
+        j = np.argmin(np.abs(E - guess[:, None]), axis=1)
+        lm = E[np.arange(wm.size), j]
+        left = np.sign(lm.imag) == np.sign(la.imag)
+        wa, la = np.where(left, wm, wa), np.where(left, lm, la)
+        wb, lb = np.where(left, wb, wm), np.where(left, lb, lm)
+        if np.all(wb - wa <= 4e-16 * np.maximum(wb, 1e-300)):
+            break
+    return 0.5 * (la.real + lb.real)
+
+
 def characteristic_loci(loop: Loop, omega: object = None) -> CharacteristicLoci:
     """Characteristic loci ``λ_i(L(jω))`` (paper 2, method 3, eq. 13), tracked.
 
@@ -1110,10 +1186,7 @@ def characteristic_loci(loop: Loop, omega: object = None) -> CharacteristicLoci:
         im = lam_f.imag
         k = np.nonzero((np.sign(im[:-1]) * np.sign(im[1:]) < 0) & (lam_f.real[:-1] < 0)
                        & (lam_f.real[1:] < 0))[0]
-        # linear interpolation of the crossing is enough for the factor's leading digits;
-        # exact crossing values are what the loop-at-a-time margins give
-        wts = im[k] / (im[k] - im[k + 1])
-        x = lam_f.real[k] + wts * (lam_f.real[k + 1] - lam_f.real[k])
+        x = _locus_crossings(loop, w_f[k], w_f[k + 1], lam_f[k], lam_f[k + 1])
         zero_cross = lam_f[(lam_f.imag == 0) & (lam_f.real < 0)].real
         vals = np.concatenate([x, zero_cross])
         vals = vals[np.abs(vals) >= _L_FLOOR]
@@ -1122,7 +1195,6 @@ def characteristic_loci(loop: Loop, omega: object = None) -> CharacteristicLoci:
         up = gains[gains > 1.0]
         if up.size and up[0] < best[0]:
             best = (float(up[0]), i)
-        del w_f
     if math.isinf(best[0]):
         best = (math.inf, int(np.nanargmin(mind)) if np.isfinite(mind).any() else 0)
     why = _unresolved(an, an.det)
@@ -1233,6 +1305,20 @@ def _match_sets(small: np.ndarray, big: np.ndarray, norm: np.ndarray) \
     return ordered, float(err[fin].max()) if fin.any() else math.nan, extra_max
 
 
+def _output_count(an: _Analysis) -> tuple[np.ndarray, int, float, str | None]:
+    """P K on the contour and the Nyquist count of det(I + P K)."""
+    if "output" in an.loop._cache:
+        return an.loop._cache["output"]
+    p = an.loop.n_outputs
+    Lo_c = an.loop.transfer_at(an.s, cut="output")  # (p, p, Nc)
+    with np.errstate(all="ignore"):
+        det_o = _safe_det(np.eye(p) + np.moveaxis(Lo_c, 2, 0))
+    N, raw = _winding(det_o)
+    res = (Lo_c, N, raw, _unresolved(an, det_o))
+    an.loop._cache["output"] = res
+    return res
+
+
 def output_cut(loop: Loop, omega: object = None) -> OutputCut:
     """The output (state-vector) cut ``P K`` compared with the input cut ``K P``.
 
@@ -1252,11 +1338,7 @@ def output_cut(loop: Loop, omega: object = None) -> OutputCut:
     an = _build_analysis(loop)
     warnings = list(an.warnings)
     m, p = loop.n_channels, loop.n_outputs
-    Lo_c = loop.transfer_at(an.s, cut="output")  # (p, p, Nc)
-    with np.errstate(all="ignore"):
-        det_o = _safe_det(np.eye(p) + np.moveaxis(Lo_c, 2, 0))
-    N, raw = _winding(det_o)
-    why = _unresolved(an, det_o)
+    Lo_c, N, raw, why = _output_count(an)
     if why:
         warnings.append(why)
     Z = an.open_unstable - N
@@ -1322,11 +1404,17 @@ def is_stable(loop: Loop, method: str = "poles", *, pade_order: int | None = Non
             return bool(np.all(np.abs(p) < 1.0 - tol))
         return bool(np.all(p.real < -tol))
     if method == "return_difference":
-        return return_difference(loop).stable
+        an = _build_analysis(loop)
+        N, raw = _winding(an.det)
+        return (an.open_unstable - N == 0 and _unresolved(an, an.det) is None
+                and abs(raw - N) <= 0.05)
     if method == "loop_at_a_time":
-        return loop_margins(loop).stable
+        an = _build_analysis(loop)
+        return all(_channel_count(an, i)[3] for i in range(loop.n_channels))
     if method == "characteristic_loci":
         return characteristic_loci(loop).stable
     if method == "output_cut":
-        return output_cut(loop).stable
+        an = _build_analysis(loop)
+        _, N, raw, why = _output_count(an)
+        return an.open_unstable - N == 0 and why is None and abs(raw - N) <= 0.05
     raise LoopError(f"unknown method {method!r}; expected one of {list(METHODS)}")
