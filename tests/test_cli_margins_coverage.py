@@ -78,3 +78,15 @@ def test_coverage_table() -> None:
     res = run("coverage", "--max-failures", "1", "--eps-max-rel", "0.25")
     assert res.exit_code == 0, res.output
     assert "stabilizer" in res.stdout and "7/8 compensable" in res.stdout
+
+
+def test_coverage_with_law_reports_closed_loops() -> None:
+    res = run("coverage", "--max-failures", "1", "--eps-max-rel", "0.25", "--with-law",
+              "--json")
+    assert res.exit_code == 0, res.output
+    obj = json.loads(res.stdout)
+    assert obj["summary"]["1_stable"] == 7
+    rudder = next(s for s in obj["sets"] if s["failed"] == ["rudder"])
+    assert rudder["stable"] is None and rudder["disk_margin"] is None
+    stab = next(s for s in obj["sets"] if s["failed"] == ["stabilizer"])
+    assert stab["stable"] is True and stab["disk_margin"] == pytest.approx(1.0615, abs=1e-3)
