@@ -256,3 +256,17 @@ def test_disk_margin_plot() -> None:
 
     fig = plot_disk_margins(disk_margins(satellite()))
     assert len(fig.axes[0].lines) >= 3
+
+
+@settings(max_examples=20, deadline=None)
+@given(st.lists(st.floats(0.0, 1.0), min_size=2, max_size=2), st.booleans())
+def test_simultaneous_gains_inside_the_guaranteed_range_stay_stable(u, which) -> None:
+    # SPG: every simultaneous real gain f_i in [gamma_min, gamma_max] lies in the disk, so the
+    # loop with diag(f) at the inputs is stable (a property the theory guarantees).
+    loop = satellite() if which else lateral_example()
+    m = disk_margins(loop).multiloop
+    lo, hi = m.gain_range
+    hi = min(hi, 1e3)
+    g = [lo + 1e-3 * (hi - lo) + x * 0.998 * (hi - lo) for x in u]
+    poles = closed_loop_poles(loop.with_gains(g))
+    assert poles.real.max() < 0
