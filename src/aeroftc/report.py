@@ -212,12 +212,15 @@ class DemoInput:
     builtin : bool
         True for the built-in airliner of paper 1: the papers' values are shown beside ours
         and the built-in lateral loop is used when no loop is given.
+    default_loop : bool
+        True when ``loop`` is that built-in lateral loop.
     """
 
     aircraft: Aircraft
     failed: object = "stabilizer"
     loop: object = None
     builtin: bool = True
+    default_loop: bool = False
 
     @property
     def paper1_case(self) -> bool:
@@ -830,7 +833,8 @@ def _region_section(inp: DemoInput) -> Section:
     from .regions import stability_region
 
     loop = inp.loop
-    reg = stability_region(loop, k1=REGION_K1, k2=REGION_K2, n=REGION_N)
+    k1, k2 = (REGION_K1, REGION_K2) if inp.default_loop else _region_ranges(loop)
+    reg = stability_region(loop, k1=k1, k2=k2, n=REGION_N)
     names = reg.channel_names
     rows: list[tuple[Cell, ...]] = [("exact D-decomposition", "—", reg.seconds,
                                      "boundary curves where det(I + diag(k) L(jω)) = 0, one "
@@ -870,10 +874,27 @@ def _region_section(inp: DemoInput) -> Section:
         notes=("Paper 2 prints the figure but no numbers (nor its plant or gains): ours is the "
                "same construction on aeroftc's lateral example; its claim that every method "
                "gives the same domain is what the table checks.",
-               f"Grid {REGION_N} × {REGION_N} over {names[0]} gain {REGION_K1[0]:g}…"
-               f"{REGION_K1[1]:g}, {names[1]} gain {REGION_K2[0]:g}…{REGION_K2[1]:g} (modest, "
+               f"Grid {REGION_N} × {REGION_N} over {names[0]} gain {k1[0]:g}…"
+               f"{k1[1]:g}, {names[1]} gain {k2[0]:g}…{k2[1]:g} (modest, "
                f"for a quick report; aeroftc.stability_region takes any grid). Nominal gains "
                f"(1, 1): {'stable' if nominal else 'unstable'}."))
+
+
+def _region_ranges(loop: Any) -> tuple[tuple[float, float], tuple[float, float]]:
+    """Gain ranges for a user's loop: 0 to 1.5 × each of the first two channels' gain margin
+    (one loop at a time), at least 0…3 — so the boundary is in the picture."""
+    from .methods import loop_margins
+
+    lm = loop_margins(loop)
+    out = []
+    for c in lm.channels[:2]:
+        gm = c.gain_margin
+        out.append((0.0, float(f"{max(3.0, 1.5 * gm):.2g}") if np.isfinite(gm) else 3.0))
+    if len(out) < 2:
+        from .errors import LoopError
+
+        raise LoopError(f"the loop has {len(out)} channel; a gain plane needs two")
+    return out[0], out[1]
 
 
 def plots_module() -> Any:
@@ -1058,9 +1079,11 @@ def build_report(
                          "(e.g. aeroftc.load_model('my.toml')) or None for the built-in airliner")
     # resolve the failure early: a bad name is an error before any section runs
     failure = parse_failures(failed, ac.surfaces)
-    if loop is None and builtin:
+    default_loop = loop is None and builtin
+    if default_loop:
         loop = _default_loop()
-    inp = DemoInput(aircraft=ac, failed=failed, loop=loop, builtin=builtin)
+    inp = DemoInput(aircraft=ac, failed=failed, loop=loop, builtin=builtin,
+                    default_loop=default_loop and loop is not None)
     wanted = None if only is None else set(only)
     if wanted is not None:
         unknown = wanted - {s.id for s in SECTIONS}
