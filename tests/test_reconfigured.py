@@ -130,3 +130,14 @@ def test_reconfigured_plot() -> None:
 
     st = reconfigured_cases(AC, "aileron_left")
     assert plot_reconfigured(st).axes
+
+
+def test_stability_domain_on_request() -> None:
+    # paper 2's gain-plane domain for each case; the nominal point (1, 1) of a stable case
+    # must lie in its stable domain, and the healthy and the zero-error cases must coincide.
+    reg = {"channels": ("rudder", "aileron"), "k1": (0.0, 3.0), "k2": (0.0, 3.0), "n": 21,
+           "methods": ()}
+    st = reconfigured_cases(AC, "aileron_left", margins=False, region=reg)
+    h, p = st.case("healthy").region, st.case("pseudo-inverse").region
+    assert h.is_stable(1.0, 1.0) and p.is_stable(1.0, 1.0)
+    np.testing.assert_array_equal(h.stable, p.stable)
