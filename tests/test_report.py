@@ -217,8 +217,10 @@ def check_front(data: dict[str, Any]) -> int:
                        "worst_case_ratio": c.worst_case.worst_ratio, "solver": c.solver,
                        "status": c.status, "H": c.H,
                        "selected_law_within_limits": wc.within_limits})
+    mu, eps = front.curve(400)
     return assert_same(data, {"front": {"eps_floor": front.eps_floor, "mu_pinv": front.mu_pinv,
-                                        "eps_zero": front.eps_zero, "laws": laws},
+                                        "eps_zero": front.eps_zero, "laws": laws,
+                                        "curve": {"mu": mu, "eps": eps}},
                               "within_limits": within})
 
 

@@ -717,6 +717,7 @@ def _front_section(inp: DemoInput) -> Section:
     figures = [ReportFigure("front", "The exact power–error front ε*(μ) with paper 1's discrete "
                             "laws on or above it, and the least-error laws inside the limits.",
                             plots.plot_front(front, rec, laws=extra))]
+    curve_mu, curve_eps = front.curve(FRONT_CURVE_POINTS)
     sel = rec.selected
     summ = (f"at the selected law's power the front's error is {front.at_power(sel.mu).eps:.4g} "
             f"(truncated law ξ = {sel.xi}: {sel.eps:.4g})" if sel else "no admissible law")
@@ -739,10 +740,14 @@ def _front_section(inp: DemoInput) -> Section:
                             "envelope (fraction of each healthy channel's travel commanded at "
                             "once), and whether the paper's selected law stays inside there.",
                             ("healthy fraction", "μ", "ε", "inside limits",
-                             "selected law inside limits", "solver"), tuple(crows))),
+                             "selected law inside limits", "solver"), tuple(crows)),
+                ReportTable("curve", "the front ε*(μ) as drawn", ("mu", "eps"),
+                            tuple(zip(curve_mu.tolist(), curve_eps.tolist(), strict=True)),
+                            show=False)),
         figures=tuple(figures),
         data={"front": {"eps_floor": front.eps_floor, "mu_pinv": front.mu_pinv,
-                        "eps_zero": front.eps_zero, "laws": fdata},
+                        "eps_zero": front.eps_zero, "laws": fdata,
+                        "curve": {"mu": curve_mu, "eps": curve_eps}},
               "within_limits": cdata},
         notes=("Beyond the paper: paper 1 prints no front and no constrained law.",))
 
@@ -869,6 +874,12 @@ def _region_section(inp: DemoInput) -> Section:
                             ("k1 \\ k2", *[f"{v:g}" for v in reg.k2]),
                             tuple((float(k), *[int(s) for s in row])
                                   for k, row in zip(reg.k1, reg.stable, strict=True)),
+                            show=False),
+                ReportTable("boundary", "the exact boundary curves as drawn",
+                            ("curve", "kind", "k1", "k2", "omega (rad/s)"),
+                            tuple((i, c.kind, float(a), float(b), float(w))
+                                  for i, c in enumerate(reg.boundary)
+                                  for a, b, w in zip(c.k1, c.k2, c.omega, strict=True)),
                             show=False)),
         figures=tuple(figures), data=data,
         notes=("Paper 2 prints the figure but no numbers (nor its plant or gains): ours is the "
@@ -909,9 +920,13 @@ def _closed_loop_section(inp: DemoInput) -> Section:
 
     study = reconfigured_cases(inp.aircraft, inp.failed)
     rows = []
+    chans = ([] if study.cases[0].disk is None
+             else [d.channels[0] for d in study.cases[0].disk.loop_at_a_time])
     for c in study.cases:
         dm = c.disk
         rows.append((c.label, c.xi, c.mu, c.eps, c.stable, c.spectral_abscissa,
+                     *[None if dm is None else d.alpha for d in
+                       (dm.loop_at_a_time if dm is not None else [None] * len(chans))],
                      None if dm is None else dm.multiloop.alpha,
                      None if dm is None else dm.multiloop.gain_range[0],
                      None if dm is None else dm.multiloop.gain_range[1],
@@ -940,8 +955,10 @@ def _closed_loop_section(inp: DemoInput) -> Section:
                "reconfiguration, pseudo-inverse, selected — and each closed loop's poles and "
                "multiloop disk margin are computed."),
         tables=(ReportTable("cases", "Each closed loop: the law H, its power and error, "
-                            "stability, and the multiloop input disk margin.",
-                            ("case", "ξ", "μ", "ε", "stable", "largest Re s", "disk α",
+                            "stability, the disk margin of each law channel alone and of all "
+                            "at once (the gain range and phase variation it tolerates).",
+                            ("case", "ξ", "μ", "ε", "stable", "largest Re s",
+                             *[f"α {ch} alone" for ch in chans], "α all at once",
                              "gain min ×", "gain max ×", "phase ± (deg)"), tuple(rows)),),
         figures=(ReportFigure("disk_margins", "Disk margins of every closed loop: each law "
                               "channel alone and all at once.", fig),),
@@ -991,6 +1008,7 @@ SIMULATION_COMMAND = "stabilizer:step:-7.5@1"
 OPPOSITE_SIGN_COMMAND = "stabilizer:step:2@1"
 #: Where the disk margins are taken (the outputs alone are in ``aeroftc.disk_margins``).
 MARGIN_CUTS = ("input", "both")
+FRONT_CURVE_POINTS = 400
 REGION_K1 = (0.0, 10.0)
 REGION_K2 = (0.0, 50.0)
 REGION_N = 41
