@@ -153,3 +153,10 @@ def test_heat_map(cov_all) -> None:
     assert fig.axes
     fig2 = plot_coverage(cov_all, value="mu")
     assert fig2.axes
+
+
+def test_text_table() -> None:
+    text = coverage(AC, 1, eps_max_rel=0.25).table()
+    lines = text.splitlines()
+    assert len(lines) == 2 + 8
+    assert lines[5].startswith("rudder") and "eps=3.13 > eps_max=0.788" in lines[5]

@@ -269,6 +269,38 @@ class Coverage:
             })
         return out
 
+    def table(self) -> str:
+        """A plain-text table, one line per failure set (for a terminal or a notebook).
+
+        Examples
+        --------
+        >>> import aeroftc
+        >>> print(aeroftc.coverage(aeroftc.airliner(), 1).table().splitlines()[3])
+        stabilizer         6    3   2.591     0.11    inf   no
+        """
+        def f(x: float | None, d: int = 4) -> str:
+            if x is None or isinstance(x, float) and math.isnan(x):
+                return "—"
+            return "inf" if x == math.inf else f"{x:.{d}g}"
+
+        head = f"{'failed':<16} {'rank':>4} {'ξ':>4} {'μ':>7} {'ε':>8} {'need':>6} {'in':>4}"
+        law = any(s is not None for s in self.stable)
+        if law:
+            head += f" {'stable':>6} {'α':>6}"
+        lines = [head + "  note", "-" * (len(head) + 6)]
+        for e in self.entries:
+            wl = "—" if e.within_limits is None else ("yes" if e.within_limits else "no")
+            row = (f"{'+'.join(e.failed):<16} {e.rank:>4} "
+                   f"{'—' if e.selected_xi is None else e.selected_xi:>4} {f(e.mu):>7} "
+                   f"{f(e.eps, 3):>8} {f(e.worst_case_ratio, 3):>6} {wl:>4}")
+            if law:
+                st = "—" if e.stable is None else ("yes" if e.stable else "NO")
+                row += f" {st:>6} {f(e.disk_margin, 3):>6}"
+            if not e.compensable:
+                row += "  " + e.reason.removeprefix("not compensable: ")
+            lines.append(row.rstrip())
+        return "\n".join(lines)
+
     def to_csv(self, path: str | Path | None = None) -> str:
         """The table as CSV text (written to ``path`` when given); empty cells for None/nan."""
         buf = io.StringIO()
