@@ -275,8 +275,8 @@ class Coverage:
         Examples
         --------
         >>> import aeroftc
-        >>> print(aeroftc.coverage(aeroftc.airliner(), 1).table().splitlines()[3])
-        stabilizer         6    3   2.591     0.11    inf   no
+        >>> print(aeroftc.coverage(aeroftc.airliner(), 1).table().splitlines()[4])
+        stabilizer          6    3   2.591     0.11    inf   no
         """
         def f(x: float | None, d: int = 4) -> str:
             if x is None or isinstance(x, float) and math.isnan(x):
