@@ -80,8 +80,9 @@ def test_spinning_satellite_loop_at_a_time_infinite_multiloop_small() -> None:
 # --- python-control 0.10.2 on the same grid (SISO: no slycot needed) -------------------
 @pytest.mark.parametrize("skew", [0.0, 0.5, 1.0, -0.5])
 @pytest.mark.parametrize("L", [SISO, control.tf([2.0, 1.0], [1.0, 3.0, 2.0, 0.0]),
-                               control.tf([0.5], [1.0, 1.0]) * control.tf(*control.pade(0.3, 4))],
-                         ids=["spg", "integrator", "pade-delay"])
+                               control.tf([0.5], [1.0, 1.0]) * control.tf(*control.pade(0.3, 4)),
+                               control.tf([3.0], [1.0, -1.0])],
+                         ids=["spg", "integrator", "pade-delay", "unstable-open-loop"])
 def test_agrees_with_python_control(L, skew) -> None:
     omega = np.logspace(-2, 2, 801)
     DM, DGM, DPM = control.disk_margins(L, omega, skew=skew)
