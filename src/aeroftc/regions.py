@@ -684,8 +684,8 @@ def _sweep(view: _LoopView, ch: tuple[int, int], grid: tuple[float, float, float
         omega = np.insert(omega, pos, seeds)
         Lw = _insert_cols(Lw, pos, Ls)
         coef = _insert_cols(coef, pos, bilinear_coefficients(Ls, ch))
+    k1, k2 = _solve_bilinear(coef)
     for _ in range(_MAX_PASSES):
-        k1, k2 = _solve_bilinear(coef)
         u, v = _cells(k1, k2, lo1, h1, lo2, h2)
         u, v = _track(u, v)
         flags = _refine_flags(u, v, n1, n2)
@@ -693,13 +693,19 @@ def _sweep(view: _LoopView, ch: tuple[int, int], grid: tuple[float, float, float
         flags &= wid > 1e-11 * omega[1:]
         if not flags.any() or omega.size > _MAX_OMEGA:
             break
+        # split each flagged interval into four (three new frequencies)
         idx = np.nonzero(flags)[0]
-        mids = 0.5 * (omega[idx] + omega[idx + 1])
+        pos = np.repeat(idx + 1, 3)
+        frac = np.tile([0.25, 0.5, 0.75], idx.size)
+        mids = omega[idx].repeat(3) + frac * wid[idx].repeat(3)
         Lm = view.fr(mids)
         cm = bilinear_coefficients(Lm, ch)
-        omega = np.insert(omega, idx + 1, mids)
-        Lw = _insert_cols(Lw, idx + 1, Lm)
-        coef = _insert_cols(coef, idx + 1, cm)
+        km1, km2 = _solve_bilinear(cm)
+        omega = np.insert(omega, pos, mids)
+        Lw = _insert_cols(Lw, pos, Lm)
+        coef = _insert_cols(coef, pos, cm)
+        k1 = np.insert(k1, pos, km1, axis=0)
+        k2 = np.insert(k2, pos, km2, axis=0)
     return _Sweep(omega=omega, coef=coef, Lw=Lw, lines=lines)
 
 
