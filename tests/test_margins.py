@@ -89,13 +89,17 @@ def test_agrees_with_python_control(L, skew) -> None:
     m = disk_margins(L, skew=skew, omega=omega).multiloop
     assert m.alpha == pytest.approx(DM, rel=1e-10)
     gmin_raw = (1 - 0.5 * DM * (1 - skew)) / (1 + 0.5 * DM * (1 + skew))
-    if gmin_raw > 0:
+    den = 1 - 0.5 * DM * (1 + skew)
+    gmax_raw = math.inf if den == 0 else (1 + 0.5 * DM * (1 - skew)) / den
+    if gmin_raw > 0 and gmax_raw > 0:
         assert m.gain_margin_db == pytest.approx(DGM, rel=1e-9)
     else:
-        # python-control takes 20 log10 min(1/gamma_min, gamma_max) with gamma_min < 0,
-        # gets nan and reports inf; the disk still bounds the gain increase by gamma_max.
+        # python-control takes 20 log10 min(1/gamma_min, gamma_max) with a raw intercept < 0,
+        # gets nan and reports inf; the disk still bounds the gain on its finite side.
         assert DGM == math.inf
-        assert m.gain_margin_db == pytest.approx(20 * math.log10(m.gain_range[1]), rel=1e-12)
+        lo, hi = m.gain_range
+        finite = min(math.inf if lo <= 0 else 1 / lo, hi)
+        assert m.gain_margin_db == pytest.approx(20 * math.log10(finite), rel=1e-12)
     if math.isfinite(DPM):
         assert m.phase_margin_deg == pytest.approx(DPM, rel=1e-9)
     else:                       # python-control: inf when the disk holds the unit circle
