@@ -561,7 +561,16 @@ def _default_grid(loop: Loop, n_per_decade: int = 40) -> np.ndarray:
     w = np.logspace(np.log10(lo), np.log10(hi), n)
     if loop.dt is not None:
         w[-1] = wmax
-    return np.concatenate([[0.0], w])        # DC: the worst case is often there
+    w = np.concatenate([[0.0], w])           # DC: the worst case is often there
+    # step off open-loop poles on the stability boundary (undamped modes, integrators):
+    # there L is infinite and S, although finite, would be computed from a huge L
+    p = poles if loop.dt is None else np.log(poles[np.abs(poles) > 0].astype(complex)) / loop.dt
+    axis = np.abs(p[np.abs(p.real) <= 1e-9 * np.maximum(1.0, np.abs(p))].imag)
+    for wp in axis:
+        near = np.abs(w - wp) <= 1e-4 * max(wp, 1e-6)
+        w[near] = np.where(w[near] == 0, 1e-4 * lo, wp * (1 + 1e-3)) if wp > 0 else \
+            np.where(w[near] == 0, 1e-4 * lo, w[near])
+    return np.unique(w)
 
 
 def _refine(fun: Any, w: np.ndarray, i: int, dt: float | None) -> tuple[float, float]:
