@@ -203,7 +203,7 @@ def test_methods_boundaries_lie_on_the_exact_boundary(lateral) -> None:
         dom = reg.methods[name]
         assert dom.k1.size > 10
         h = np.array([reg.k1[1] - reg.k1[0], reg.k2[1] - reg.k2[0]])
-        tree_pts = reg._points * h + np.array([reg.k1[0], reg.k2[0]])
+        tree_pts = reg.boundary_points
         d = np.min(np.hypot((dom.k1[:, None] - tree_pts[None, :, 0]) / h[0],
                             (dom.k2[:, None] - tree_pts[None, :, 1]) / h[1]), axis=1)
         assert np.all(d < 0.5), name                  # within half a cell of the exact curve

@@ -190,6 +190,9 @@ class StabilityRegion:
     unresolved : int
         Boundary segments that stayed longer than one cell after refinement
         and were dropped as jumps through infinity (0 in every case we know).
+    boundary_points : ndarray, shape (P, 2)
+        Every boundary point found, ``(k1, k2)`` (curve samples at most half
+        a cell apart, and the exact crossings of every grid line).
     """
 
     k1: np.ndarray
@@ -206,7 +209,7 @@ class StabilityRegion:
     discrete: bool = False
     seconds: float = 0.0
     unresolved: int = 0
-    _points: np.ndarray = field(default_factory=lambda: np.zeros((0, 2)), repr=False)
+    boundary_points: np.ndarray = field(default_factory=lambda: np.zeros((0, 2)), repr=False)
 
     @property
     def n_regions(self) -> int:
@@ -216,9 +219,11 @@ class StabilityRegion:
     def boundary_distance(self) -> np.ndarray:
         """Distance (in grid cells) of every grid node from the boundary (inf if none)."""
         n1, n2 = self.k1.size, self.k2.size
-        if self._points.shape[0] == 0:
+        if self.boundary_points.shape[0] == 0:
             return np.full((n1, n2), np.inf)
-        tree = scipy.spatial.cKDTree(self._points)
+        h1, h2 = self.k1[1] - self.k1[0], self.k2[1] - self.k2[0]
+        cells = (self.boundary_points - np.array([self.k1[0], self.k2[0]])) / np.array([h1, h2])
+        tree = scipy.spatial.cKDTree(cells)
         uu, vv = np.meshgrid(np.arange(n1, dtype=float), np.arange(n2, dtype=float),
                              indexing="ij")
         dist, _ = tree.query(np.column_stack([uu.ravel(), vv.ravel()]))
@@ -230,7 +235,7 @@ class StabilityRegion:
         return self.boundary_distance() <= cells
 
     def is_stable(self, k1: float, k2: float) -> bool:
-        """Stability at the grid node nearest to ``(k1, k2)``."""
+        """The mask at the grid node nearest to ``(k1, k2)`` (not a new computation)."""
         i = int(np.argmin(np.abs(self.k1 - k1)))
         j = int(np.argmin(np.abs(self.k2 - k2)))
         return bool(self.stable[i, j])
@@ -828,7 +833,7 @@ def stability_region(
     *,
     channels: Sequence[int | str] = (0, 1),
     n: int | tuple[int, int] = 201,
-    methods: Sequence[str] = ("loop_at_a_time", "return_difference", "characteristic_loci"),
+    methods: Sequence[str] = (),
 ) -> StabilityRegion:
     """Stability domain in the plane of the gains of two channels (paper 2, Fig. 3).
 
@@ -841,15 +846,17 @@ def stability_region(
     channels : (int or str, int or str)
         The two scaled channels (indices or names); every other channel keeps
         gain 1.  The gains scale the controller outputs: ``L(k) = diag(k) K P``
-        (as ``loop.with_gains``).
+        and multiply the loop's own gains, exactly as ``loop.with_gains``.
+        To scale the plant outputs instead, pass ``Loop(controller, plant)``.
     n : int or (int, int)
         Grid points per axis.
     methods : sequence of str
         Paper 2's methods to run besides the exact D-decomposition, from
         :data:`METHODS`: ``"loop_at_a_time"`` (both channels, eq. 7),
         ``"return_difference"`` (eq. 6), ``"characteristic_loci"`` (eq. 13),
-        ``"poles"`` (closed-loop poles at every grid point).  ``()`` for the
-        exact domain alone (fastest).
+        ``"poles"`` (closed-loop poles at every grid point).  Default ``()``:
+        the exact domain alone (fastest; about 0.1-0.6 s for the lateral
+        example at 201 × 201, against 10-30 s per method).
 
     Returns
     -------
@@ -1011,7 +1018,8 @@ def stability_region(
         channel_names=(view.names[ch[0]], view.names[ch[1]]), labels=labels,
         region_points=np.column_stack([g1[reps[:, 0]], g2[reps[:, 1]]]),
         region_stable=region_stable, omega=sw.omega, methods={},
-        discrete=view.dt is not None, seconds=seconds, unresolved=unresolved, _points=allpts)
+        discrete=view.dt is not None, seconds=seconds, unresolved=unresolved,
+        boundary_points=allpts * np.array([h1, h2]) + np.array([lo1, lo2]))
     mgrid = _method_grid(view, sw) if methods else None
     for mname in methods:
         for dom in _run_method(mname, view, ch, g1, g2, mgrid):
@@ -1104,8 +1112,6 @@ def _run_method(name: str, view: _LoopView, ch: tuple[int, int], g1: np.ndarray,
     P, r0, on_axis = _pole_counts(view)
     caveat = " (open-loop poles on the stability boundary away from s = 0: counts unreliable)" \
         if on_axis else ""
-    nan = np.full(0, np.nan)
-
     if name == "poles":
         G = _full_gains(view, ch, K1.ravel(), K2.ravel())
         alpha = _spectral_abscissa(view, G).reshape(n1, n2)
@@ -1175,7 +1181,6 @@ def _run_method(name: str, view: _LoopView, ch: tuple[int, int], g1: np.ndarray,
             t0 = time.perf_counter()
         return out
     raise LoopError(f"unknown method {name!r}")  # pragma: no cover - validated earlier
-    return [MethodDomain(name, np.zeros((n1, n2), bool), nan, nan, nan, 0.0)]
 
 
 def _wrap(x: np.ndarray) -> np.ndarray:
