@@ -48,9 +48,11 @@ def test_equals_python_control(n: int, p: int, m: int, seed: int) -> None:
     rng = np.random.default_rng(seed + 100 * n)
     sys = control.rss(n, p, m, strictly_proper=False)
     w = np.concatenate([[0.0], np.logspace(-3, 3, 300)])
-    ours = frequency_response(sys, w)
-    assert ours.shape == (p, m, w.size)
-    assert _rel_err(ours, _pc_response(sys, w)) < 1e-9
+    ref = _pc_response(sys, w)
+    for method in ("schur", "hessenberg"):
+        ours = frequency_response(sys, w, method=method)
+        assert ours.shape == (p, m, w.size)
+        assert _rel_err(ours, ref) < 1e-9, method
 
 
 @pytest.mark.parametrize("n, p, m", [(3, 2, 2), (12, 1, 3), (25, 3, 1)])
@@ -70,8 +72,9 @@ def test_defective_A_jordan_block() -> None:
     C = np.zeros((1, n))
     C[0, 0] = 1.0
     w = np.logspace(-2, 2, 200)
-    g = frequency_response(StateSpaceData(A, B, C, [[0.0]]), w)[0, 0]
-    assert _rel_err(g, 1.0 / (1j * w + 1.0) ** n) < 1e-12
+    for method in ("schur", "hessenberg"):
+        g = frequency_response(StateSpaceData(A, B, C, [[0.0]]), w, method=method)[0, 0]
+        assert _rel_err(g, 1.0 / (1j * w + 1.0) ** n) < 1e-12, method
 
 
 def test_double_integrator_and_pole_on_grid_gives_inf_without_warning() -> None:
@@ -127,6 +130,8 @@ def test_bad_inputs() -> None:
         StateSpaceData([[0.5]], [[1.0]], [[1.0]], [[0.0]], dt=-1.0)
     with pytest.raises(LoopError, match="1-D"):
         frequency_response(np.eye(2), np.ones((2, 2)))
+    with pytest.raises(LoopError, match="method"):
+        frequency_response(control.rss(3, 1, 1), [1.0], method="eig")
 
 
 @given(st.floats(0.01, 2.0), st.integers(2, 10))

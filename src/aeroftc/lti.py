@@ -357,7 +357,7 @@ def _chunk_size(n: int, r: int) -> int:
     return max(1, int(budget // max(per, 1.0)))
 
 
-def frequency_response(sys: object, omega: object) -> np.ndarray:
+def frequency_response(sys: object, omega: object, *, method: str = "schur") -> np.ndarray:
     """Frequency response of a (MIMO) LTI system at many frequencies.
 
     ``G(jω) = C (jωI − A)⁻¹ B + D`` for a continuous-time system and
@@ -396,10 +396,10 @@ def frequency_response(sys: object, omega: object) -> np.ndarray:
     ss = as_state_space(sys)
     w = _omega(omega)
     x = 1j * w if ss.dt is None else np.exp(1j * w * ss.dt)
-    return evaluate(ss, x)
+    return evaluate(ss, x, method=method)
 
 
-def evaluate(sys: object, x: object) -> np.ndarray:
+def evaluate(sys: object, x: object, *, method: str = "schur") -> np.ndarray:
     """Transfer matrix ``C (xI − A)⁻¹ B + D`` at complex points ``x`` (s, or z if discrete).
 
     The engine of :func:`frequency_response`, for points off the imaginary axis
@@ -409,6 +409,8 @@ def evaluate(sys: object, x: object) -> np.ndarray:
     ----------
     sys : StateSpaceData or anything :func:`as_state_space` accepts
     x : array_like of complex, shape (N,)
+    method : {"schur", "hessenberg"}
+        See :func:`frequency_response`.
 
     Returns
     -------
@@ -421,6 +423,8 @@ def evaluate(sys: object, x: object) -> np.ndarray:
     (0.5+0j)
     """
     ss = as_state_space(sys)
+    if method not in ("schur", "hessenberg"):
+        raise LoopError(f"method {method!r}: expected 'schur' or 'hessenberg'")
     s = np.asarray(x, dtype=complex).reshape(-1)
     p, m, n = ss.n_outputs, ss.n_inputs, ss.n_states
     out = np.empty((p, m, s.size), dtype=complex)
@@ -430,6 +434,9 @@ def evaluate(sys: object, x: object) -> np.ndarray:
     with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
         if n == 1:
             out += (ss.C[:, 0][:, None, None] * ss.B[0, :][None, :, None]) / (s - ss.A[0, 0])
+            return out
+        if method == "schur":
+            out += _schur_response(ss, s)
             return out
         H, Q, sca = _hessenberg_cached(ss)
         # A = S (Q H Qᵀ) S⁻¹ with S = diag(sca): G = (C S Q)(sI − H)⁻¹(Qᵀ S⁻¹ B) + D
@@ -453,6 +460,100 @@ def evaluate(sys: object, x: object) -> np.ndarray:
             else:
                 out[:, :, lo:hi] += G
     return out
+
+
+_SCHUR_CACHE: dict[int, tuple[object, tuple[np.ndarray, ...]]] = {}
+_BLOCK = 32
+
+
+def _schur_cached(ss: StateSpaceData) -> tuple[np.ndarray, ...]:
+    """Balanced real Schur form ``A = S Z T Zᵀ S⁻¹`` and the transformed B, C."""
+    key = id(ss)
+    hit = _SCHUR_CACHE.get(key)
+    if hit is not None and hit[0] is ss.A:
+        return hit[1]
+    _, (sca, _) = scipy.linalg.matrix_balance(ss.A, permute=False, separate=True)
+    Ab = ss.A * sca[None, :] / sca[:, None]
+    T, Z = scipy.linalg.schur(Ab, output="real")  # LAPACK dgees: T quasi-upper-triangular
+    Bt = Z.T @ (ss.B / sca[:, None])
+    Ct = (ss.C * sca[None, :]) @ Z
+    res = (T, Bt, Ct)
+    if len(_SCHUR_CACHE) > 64:
+        _SCHUR_CACHE.clear()
+    _SCHUR_CACHE[key] = (ss.A, res)
+    return res
+
+
+def _rmul(M: np.ndarray, X: np.ndarray) -> np.ndarray:
+    """Real matrix times complex matrix as one real GEMM (X viewed as interleaved floats)."""
+    Xc = np.ascontiguousarray(X)
+    return (M @ Xc.view(float)).view(complex)
+
+
+def _schur_response(ss: StateSpaceData, s: np.ndarray) -> np.ndarray:
+    """``C̃ (sI − T)⁻¹ B̃`` for all s by blocked back substitution (T quasi-triangular).
+
+    Only the diagonal of ``sI − T`` depends on s, so the coupling between blocks of
+    rows is one real matrix product over all frequencies at once (BLAS-3); inside a
+    block of about 32 rows the substitution runs over its 1x1 and 2x2 diagonal blocks,
+    vectorised over frequency (2x2 blocks — complex-conjugate eigenvalue pairs of the
+    real Schur form — by the explicit 2x2 inverse).
+    """
+    T, Bt, Ct = _schur_cached(ss)
+    n = T.shape[0]
+    p, m = Ct.shape[0], Bt.shape[1]
+    dual = p < m
+    if dual:
+        # Gᵀ = B̃ᵀ (sI − Tᵀ)⁻¹ C̃ᵀ, and J Tᵀ J (J: the flip) is quasi-upper-triangular
+        T = np.ascontiguousarray(T.T[::-1, ::-1])
+        R = Ct.T[::-1, :]
+        Lm = np.ascontiguousarray(Bt.T[:, ::-1])
+    else:
+        R, Lm = Bt, Ct
+    r = R.shape[1]
+    N = s.size
+    # diagonal blocks: starts of 2x2 blocks where the subdiagonal is non-zero
+    sub = np.concatenate([np.diag(T, -1) != 0, [False]])
+    starts = []
+    k = 0
+    while k < n:
+        starts.append(k)
+        k += 2 if sub[k] else 1
+    sizes = np.diff(starts + [n])
+    # row blocks of about _BLOCK rows that never split a 2x2 block
+    cuts = [0]
+    for st, sz in zip(starts, sizes, strict=True):
+        if st + sz - cuts[-1] >= _BLOCK:
+            cuts.append(st + sz)
+    if cuts[-1] != n:
+        cuts.append(n)
+    out = np.empty((Lm.shape[0], r, N), dtype=complex)
+    chunk = max(1, int(4e6 // max(1, n * r)))  # ~64 MB of X per chunk
+    blocks = list(zip(starts, sizes, strict=True))
+    for lo in range(0, N, chunk):
+        sc = s[lo:lo + chunk]
+        Nc = sc.size
+        X = np.empty((n, r * Nc), dtype=complex)
+        for c in range(len(cuts) - 1, 0, -1):
+            i0, i1 = cuts[c - 1], cuts[c]
+            rhs = np.repeat(R[i0:i1].astype(complex), Nc, axis=1)  # column j*Nc + f
+            if i1 < n:
+                rhs += _rmul(T[i0:i1, i1:], X[i1:])
+            for st, sz in reversed([b for b in blocks if i0 <= b[0] < i1]):
+                acc = rhs[st - i0:st - i0 + sz]
+                if st + sz < i1:
+                    acc = acc + _rmul(T[st:st + sz, st + sz:i1], X[st + sz:i1])
+                sv = np.tile(sc, r)
+                if sz == 1:
+                    X[st] = acc[0] / (sv - T[st, st])
+                else:
+                    a, b = T[st, st], T[st, st + 1]
+                    cc, d = T[st + 1, st], T[st + 1, st + 1]
+                    det = (sv - a) * (sv - d) - b * cc
+                    X[st] = ((sv - d) * acc[0] + b * acc[1]) / det
+                    X[st + 1] = (cc * acc[0] + (sv - a) * acc[1]) / det
+        out[:, :, lo:lo + Nc] = _rmul(Lm, X).reshape(Lm.shape[0], r, Nc)
+    return out.transpose(1, 0, 2) if dual else out
 
 
 _HESS_CACHE: dict[int, tuple[object, tuple[np.ndarray, np.ndarray, np.ndarray]]] = {}
