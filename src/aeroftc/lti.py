@@ -7,15 +7,22 @@ arrays (static gains) and scalars into it; :func:`frequency_response`
 evaluates ``G(jω) = C (jωI − A)⁻¹ B + D`` (or ``G(e^{jωT₀})`` for a discrete
 system) for many frequencies at once.
 
-The frequency response follows Laub's idea (the method of SLICOT ``TB05AD``
-that python-control calls one frequency at a time): ``A`` is reduced once to
-upper Hessenberg form ``H = Qᵀ A Q`` by orthogonal similarity, and then the
-Hessenberg systems ``(sI − H) X = Qᵀ B`` are solved for *all* frequencies
-together by Gaussian elimination with partial pivoting, vectorised over the
-frequency axis.  No eigen-decomposition is used, so defective or
-nearly-defective ``A`` (Jordan blocks, repeated integrators) is handled as
-accurately as any other matrix: Gaussian elimination with partial pivoting on a
-Hessenberg matrix is backward stable (growth factor at most ``n``).
+Two engines, both orthogonal-similarity based and free of eigen-decompositions
+(so defective or nearly-defective ``A`` — Jordan blocks, repeated integrators —
+is handled as accurately as any other matrix):
+
+* ``method="schur"`` (default): ``A`` is balanced (exact power-of-2 diagonal
+  scaling) and reduced once to real Schur form ``T = Zᵀ A Z`` (LAPACK ``dgees``,
+  itself Hessenberg reduction + QR iteration).  Since only the diagonal of
+  ``sI − T`` depends on the frequency, the back substitution for *all*
+  frequencies couples blocks of rows through one real matrix product (BLAS-3);
+  within a block of ~32 rows it runs row by row, vectorised over frequency.
+  Triangular back substitution is backward stable.
+* ``method="hessenberg"``: Laub's method (that of SLICOT ``TB05AD``, which
+  python-control calls one frequency at a time): ``H = Qᵀ A Q`` once, then
+  ``(sI − H) X = Qᵀ B`` by Gaussian elimination with partial pivoting,
+  vectorised over frequency (backward stable, growth factor ≤ n).  Slower for
+  large ``n`` (a Python-level loop over the n pivot steps, no BLAS-3).
 
 Also here: exact zero-order-hold discretisation (with fractional input delays,
 the modified z-transform), Padé approximations of a delay in state space, and
@@ -369,6 +376,11 @@ def frequency_response(sys: object, omega: object, *, method: str = "schur") -> 
         The system (an array is a static gain).
     omega : array_like, shape (N,)
         Frequencies in rad/s.
+    method : {"schur", "hessenberg"}
+        The engine (module docstring): blocked back substitution on the real
+        Schur form (default, fastest), or vectorised Hessenberg elimination
+        (Laub's method).  Both reach ~1e-12 relative agreement with
+        python-control on well-conditioned systems.
 
     Returns
     -------
@@ -378,13 +390,9 @@ def frequency_response(sys: object, omega: object, *, method: str = "schur") -> 
 
     Notes
     -----
-    ``A`` is reduced once to upper Hessenberg form ``H = Qᵀ A Q``
-    (``scipy.linalg.hessenberg``); then ``(sI − H) X = Qᵀ B`` is solved for
-    every frequency at once by Gaussian elimination with partial pivoting,
-    vectorised over frequency, and ``G = (C Q) X + D``.  When the system has
-    fewer outputs than inputs the transposed (dual) problem is solved instead.
-    No eigen-decomposition is used: defective ``A`` is handled accurately.
-    Cost O(n² (N + max(m, p))·min(m, p)) — the same as Laub's method.
+    When the system has fewer outputs than inputs the transposed (dual)
+    problem is solved instead.  Cost: one O(n³) reduction, then
+    O(n² N min(m, p)) — the same order as Laub's method, but in matrix products.
 
     Examples
     --------
