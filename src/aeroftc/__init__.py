@@ -46,7 +46,19 @@ from .simulation import (
 
 from .lti import StateSpaceData, frequency_response
 from .loop import Loop, lateral_example, load_loop, save_loop
-from .methods import closed_loop_poles
+from .methods import (
+    ChannelMargins,
+    CharacteristicLoci,
+    LoopMargins,
+    OutputCut,
+    ReturnDifference,
+    characteristic_loci,
+    closed_loop_poles,
+    is_stable,
+    loop_margins,
+    output_cut,
+    return_difference,
+)
 from .regions import BoundaryCurve, MethodDomain, StabilityRegion, stability_region
 from .margins import DiskMargin, DiskMargins, disk_margins, mu_bounds, worst_case_loop
 from .reconfigured import (
@@ -63,6 +75,16 @@ from .report import Report, build_report, write_report
 __version__ = "0.1.0"
 
 __all__ = [
+    "ChannelMargins",
+    "CharacteristicLoci",
+    "LoopMargins",
+    "OutputCut",
+    "ReturnDifference",
+    "characteristic_loci",
+    "is_stable",
+    "loop_margins",
+    "output_cut",
+    "return_difference",
     "Report",
     "build_report",
     "write_report",
