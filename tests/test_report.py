@@ -270,7 +270,10 @@ def check_margins(data: dict[str, Any]) -> int:
 
     loop = aeroftc.lateral_example()
     res = {at: disk_margins(loop, at=at) for at in ("input", "both")}
-    n = assert_same(data, {at: dm.to_dict() for at, dm in res.items()})
+    n = assert_same(data, {at: {**dm.to_dict(),
+                                "curves": {"omega": dm.omega, "loop_alpha": dm.loop_alpha,
+                                           "multiloop_alpha": dm.multiloop_alpha}}
+                           for at, dm in res.items()})
     # what the theory guarantees: the multiloop margin is never larger than any single loop's
     for dm in res.values():
         assert dm.multiloop.alpha <= min(d.alpha for d in dm.loop_at_a_time) * (1 + 1e-6)

@@ -995,8 +995,22 @@ def _margins_section(inp: DemoInput) -> Section:
                             "the frequency of the worst case.",
                             ("where", "kind", "channels", "α", "gain min ×", "gain max ×",
                              "gain margin (dB)", "phase margin (deg)", "ω (rad/s)"),
-                            tuple(rows)),),
-        data={at: dm.to_dict() for at, dm in results.items()},
+                            tuple(rows)),
+                *[ReportTable(f"curves_{at}", f"disk margin curves at the {at} as drawn",
+                              ("omega", *[f"alpha_{d.channels[0]}" for d in dm.loop_at_a_time],
+                               "alpha_all"),
+                              tuple((float(w), *[float(v) for v in dm.loop_alpha[:, i]],
+                                     float(dm.multiloop_alpha[i]))
+                                    for i, w in enumerate(dm.omega)), show=False)
+                  for at, dm in results.items()]),
+        figures=tuple(ReportFigure(f"disk_{at}", f"Disk margin against frequency, perturbations "
+                                   f"at the {'plant inputs' if at == 'input' else at}: each "
+                                   "channel alone and all at once (the minima are the margins).",
+                                   plots_module().plot_disk_margins(dm))
+                      for at, dm in results.items()),
+        data={at: {**dm.to_dict(), "curves": {"omega": dm.omega, "loop_alpha": dm.loop_alpha,
+                                              "multiloop_alpha": dm.multiloop_alpha}}
+              for at, dm in results.items()},
         notes=("Paper 2 prints no margins; this quantifies its conclusion that single-loop "
                "margins can mislead for a multi-loop system: the loop tolerates much less when "
                "inputs and outputs vary together than one loop at a time.",))
