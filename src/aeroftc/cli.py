@@ -713,6 +713,102 @@ def region_cmd(
         stdout.print(f"{key}: {path}", highlight=False)
 
 
+def _parse_gains(text: str, n: int, names: tuple[str, ...]) -> list[float]:
+    """``"1.5,0.8"`` → one gain per channel."""
+    items = [s.strip() for s in text.split(",") if s.strip()]
+    try:
+        vals = [float(s) for s in items]
+    except ValueError:
+        raise AeroftcError(f"--gains {text!r}: expected {n} comma-separated numbers, one per "
+                           f"channel {list(names)}, e.g. --gains {','.join(['1'] * n)}") from None
+    if len(vals) != n or not all(math.isfinite(v) for v in vals):
+        raise AeroftcError(f"--gains {text!r}: expected {n} finite numbers, one per channel "
+                           f"{list(names)}")
+    return vals
+
+
+@app.command("stability")
+@handle_errors
+def stability_cmd(
+    loop: Annotated[Path | None, typer.Option(
+        "--loop", help="Loop file (TOML, see aeroftc.load_loop); default: paper 2's lateral "
+        "loop (aeroftc.lateral_example).")] = None,
+    gains: Annotated[str | None, typer.Option(
+        "--gains", help="Channel gains, one per channel in order (lateral loop: "
+                        "R_RUDDER,R_AILERON).")] = None,
+    json_out: JsonOpt = False,
+) -> None:
+    """Paper 2's methods on a multi-loop system: loop-at-a-time margins and every verdict."""
+    from .loop import lateral_example, load_loop
+    from .methods import (
+        characteristic_loci,
+        closed_loop_poles,
+        is_stable,
+        loop_margins,
+        output_cut,
+        return_difference,
+    )
+
+    lp = lateral_example() if loop is None else load_loop(loop)
+    if gains is not None:
+        lp = lp.with_gains(_parse_gains(gains, lp.n_channels, lp.channel_names))
+    mg = loop_margins(lp)
+    rd = return_difference(lp)
+    cl = characteristic_loci(lp)
+    oc = output_cut(lp)
+    poles = closed_loop_poles(lp)
+    verdicts = {
+        "poles": is_stable(lp, "poles"), "return_difference": rd.stable,
+        "loop_at_a_time": mg.stable, "characteristic_loci": cl.stable, "output_cut": oc.stable}
+    warnings = list(dict.fromkeys([*mg.warnings, *rd.warnings, *cl.warnings, *oc.warnings]))
+    if json_out:
+        print_json({
+            "loop": lp.name, "channels": list(lp.channel_names), "gains": lp.gains.tolist(),
+            "delay_s": lp.delay.tolist(), "dt": lp.dt, "verdicts": verdicts,
+            "agree": len(set(verdicts.values())) == 1, "margins": mg.to_dict()["channels"],
+            "return_difference": rd.to_dict(), "characteristic_loci": cl.to_dict(),
+            "output_cut": oc.to_dict(),
+            "closed_loop_poles": [[p.real, p.imag] for p in poles],
+            "warnings": warnings})
+        return
+    kind = "continuous" if lp.dt is None else f"discrete T0 = {lp.dt:g} s"
+    table = Table(title=f"{lp.name}: {lp.n_channels} loops ({kind}), gains "
+                        f"{', '.join(f'{n}={g:g}' for n, g in zip(lp.channel_names, lp.gains, strict=True))}",
+                  caption="each loop broken at its plant input, the others closed "
+                          "(paper 2, eqs. 7, 9-12); GM = smallest upward gain factor, "
+                          "GM↓ = largest downward one")
+    for col in ("loop", "GM", "at ω", "GM↓", "PM (deg)", "at ω", "DM (s)", "|1+l| min",
+                "stable"):
+        table.add_column(col, justify="left" if col == "loop" else "right")
+    for c in mg:
+        table.add_row(c.name, fmt(c.gain_margin, 4), fmt(c.gain_margin_frequency, 4),
+                      fmt(c.lower_gain_margin, 4), fmt(c.phase_margin, 4),
+                      fmt(c.phase_margin_frequency, 4), fmt(c.delay_margin, 4),
+                      fmt(c.stability_margin, 4), "yes" if c.stable else "no")
+    stdout.print(table)
+    vt = Table(title="Verdicts (every method must agree)")
+    for col in ("method", "verdict", "detail"):
+        vt.add_column(col)
+    lead = poles[np.argmax(np.abs(poles) if lp.is_discrete else poles.real)] \
+        if poles.size else None
+    vt.add_row("closed-loop poles", "stable" if verdicts["poles"] else "UNSTABLE",
+               "—" if lead is None else f"least stable pole {lead.real:.4g}{lead.imag:+.4g}j")
+    vt.add_row("return difference det(I+L)", "stable" if rd.stable else "UNSTABLE",
+               f"P = {rd.open_loop_unstable}, N = {rd.encirclements}, "
+               f"Z = {rd.closed_loop_unstable}")
+    vt.add_row("loop at a time", "stable" if mg.stable else "UNSTABLE",
+               ", ".join(f"{c.name}: Z = {c.closed_loop_unstable}" for c in mg))
+    vt.add_row("characteristic loci", "stable" if cl.stable else "UNSTABLE",
+               f"N = {cl.encirclements}; deciding locus {cl.deciding} "
+               f"(common gain factor {fmt(cl.deciding_gain, 4)})")
+    vt.add_row("output cut P K", "stable" if oc.stable else "UNSTABLE",
+               f"{oc.extra_zeros} extra zero eigenvalues (max {oc.extra_max:.1e}), "
+               f"others equal to {oc.match_error:.1e}")
+    stdout.print(vt)
+    for w in warnings:
+        stderr.print(f"warning: {w}", highlight=False, soft_wrap=True)
+
+
 def main() -> None:  # pragma: no cover - console entry point convenience
     """Run the app (``python -m aeroftc``)."""
     app()
