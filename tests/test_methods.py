@@ -435,3 +435,16 @@ def test_results_to_dict_are_plain() -> None:
                 output_cut(loop)):
         d = res.to_dict()
         json.dumps(d, default=float, allow_nan=True)
+
+
+def test_figures_build() -> None:
+    from aeroftc.plots import plot_characteristic_loci, plot_loop_margins, plot_return_difference
+
+    loop = lateral_example()
+    fig = plot_loop_margins(loop_margins(loop))
+    assert len(fig.axes) == 4 and "rudder" in fig.axes[0].get_title()
+    fig = plot_return_difference(return_difference(loop))
+    assert "N = 0" in fig.axes[0].get_title()
+    fig = plot_characteristic_loci(characteristic_loci(loop))
+    assert len(fig.axes[0].lines) >= 2 * loop.n_channels
+    fig.canvas.draw()  # renders without warnings (pytest: filterwarnings = error)

@@ -20,7 +20,8 @@ if TYPE_CHECKING:
 
 __all__ = ["plot_power_error", "new_figure", "plot_coverage",
            "plot_simulation", "plot_simulation_comparison", "plot_front",
-           "plot_stability_region", "plot_disk_margins", "plot_reconfigured"]
+           "plot_stability_region", "plot_disk_margins", "plot_reconfigured",
+           "plot_loop_margins", "plot_return_difference", "plot_characteristic_loci"]
 
 
 def new_figure(*, nrows: int = 1, ncols: int = 1, figsize: tuple[float, float] = (6.4, 4.4),
@@ -467,4 +468,114 @@ def plot_reconfigured(study: object, *, ax: object = None) -> Figure:
                  f"{study.law}", fontsize=9)
     ax.legend(fontsize=7, ncols=len(names))  # type: ignore[attr-defined]
     ax.grid(True, axis="y", alpha=0.3)  # type: ignore[attr-defined]
+    return fig
+
+
+def plot_loop_margins(margins: object) -> Figure:
+    """Bode plot of each loop broken at its plant input, the others closed, with margins.
+
+    One column per channel of an :class:`aeroftc.LoopMargins` result: ``|l_i(jω)|``
+    (dB) above, phase (deg, unwrapped) below; the gain-margin frequency, the
+    phase-margin crossover and the 0 dB / −180° lines are marked (paper 2, eqs. 7, 9–12).
+    """
+    chans = list(margins.channels)  # type: ignore[attr-defined]
+    fig, axes = new_figure(nrows=2, ncols=len(chans), figsize=(4.2 * len(chans), 5.2),
+                           squeeze=False)
+    for j, c in enumerate(chans):
+        w = np.asarray(c.omega)
+        r = np.asarray(c.response)
+        ok = (w > 0) & np.isfinite(r) & (r != 0)
+        # show up to 30x the highest crossing (beyond, a delay only spins the phase)
+        cross = [x for x in (*c.gain_crossings, *c.phase_crossings) if np.isfinite(x) and x > 0]
+        if cross:
+            ok &= w <= 30.0 * max(cross)
+        w, r = w[ok], r[ok]
+        mag = 20 * np.log10(np.abs(r))
+        ph = np.degrees(np.unwrap(np.angle(r)))
+        am, ap = axes[0, j], axes[1, j]
+        am.semilogx(w, mag, lw=1.2)
+        ap.semilogx(w, ph, lw=1.2)
+        am.axhline(0.0, color="0.5", lw=0.8, ls="--")
+        for k in range(int(np.floor(ph.min() / 360.0)) - 1, int(np.ceil(ph.max() / 360.0)) + 1):
+            if ph.min() <= -180 + 360 * k <= ph.max():
+                ap.axhline(-180 + 360 * k, color="0.5", lw=0.8, ls="--")
+        if np.isfinite(c.gain_margin_frequency):
+            am.axvline(c.gain_margin_frequency, color="C3", lw=0.8)
+            am.annotate(f"GM = {c.gain_margin:.3g} ({20 * np.log10(c.gain_margin):.1f} dB)",
+                        (c.gain_margin_frequency, -20 * np.log10(c.gain_margin)),
+                        fontsize=7, color="C3", xytext=(4, -10), textcoords="offset points")
+        if np.isfinite(c.phase_margin_frequency):
+            ap.axvline(c.phase_margin_frequency, color="C2", lw=0.8)
+            ap.annotate(f"PM = {c.phase_margin:.3g}°, DM = {c.delay_margin:.3g} s",
+                        (c.phase_margin_frequency, ph[np.argmin(np.abs(w - c.phase_margin_frequency))]),
+                        fontsize=7, color="C2", xytext=(4, 6), textcoords="offset points")
+        am.set_title(f"loop '{c.name}' broken, others closed"
+                     + ("" if c.stable else " — UNSTABLE"), fontsize=9)
+        am.set_ylabel("|l| (dB)")
+        ap.set_ylabel("∠l (deg)")
+        ap.set_xlabel("ω (rad/s)")
+        for a in (am, ap):
+            a.grid(True, which="both", alpha=0.3)
+    return fig
+
+
+def plot_return_difference(rd: object, *, ax: object = None) -> Figure:
+    """Nyquist plot of ``det(I + L(jω))`` (paper 2: ``det(E − W^u)``, eqs. 3–4).
+
+    Positive frequencies solid, their mirror image dashed; the closed loop is
+    stable iff the curve encircles the origin counter-clockwise as many times as
+    the loop has unstable open-loop poles (the counts are in the title).  The
+    axes are clipped symmetric-logarithmically so large excursions stay readable.
+    """
+    if ax is None:
+        fig, ax = new_figure(figsize=(5.4, 5.0))
+    else:
+        fig = ax.figure  # type: ignore[attr-defined]
+    d = np.asarray(rd.det)  # type: ignore[attr-defined]
+    d = d[np.isfinite(d)]
+    ax.plot(d.real, d.imag, "C0", lw=1.2, label="ω ≥ 0")  # type: ignore[attr-defined]
+    ax.plot(d.real, -d.imag, "C0--", lw=0.8, label="ω ≤ 0")  # type: ignore[attr-defined]
+    ax.plot([0], [0], "k+", ms=10, label="origin")  # type: ignore[attr-defined]
+    ax.set_xscale("symlog", linthresh=1.0)  # type: ignore[attr-defined]
+    ax.set_yscale("symlog", linthresh=1.0)  # type: ignore[attr-defined]
+    ax.set_xlabel("Re det(I + L)")  # type: ignore[attr-defined]
+    ax.set_ylabel("Im det(I + L)")  # type: ignore[attr-defined]
+    verdict = "stable" if rd.stable else "UNSTABLE"  # type: ignore[attr-defined]
+    ax.set_title(f"Return difference: P = {rd.open_loop_unstable}, "  # type: ignore
+                 f"N = {rd.encirclements}, Z = {rd.closed_loop_unstable} ({verdict})",
+                 fontsize=9)
+    ax.grid(True, which="both", alpha=0.3)  # type: ignore[attr-defined]
+    ax.legend(fontsize=7)  # type: ignore[attr-defined]
+    return fig
+
+
+def plot_characteristic_loci(cl: object, *, ax: object = None, radius: float = 3.0) -> Figure:
+    """Characteristic loci ``λ_i(L(jω))`` (paper 2, eq. 13), tracked, with −1 marked.
+
+    Each locus in its own colour (mirror image dashed); the deciding locus is
+    drawn thicker.  The view is limited to ``|λ| ≤ radius`` around the origin
+    (the part that decides stability); paper 2 plots ``λ(W^u) = −λ`` against +1.
+    """
+    if ax is None:
+        fig, ax = new_figure(figsize=(5.4, 5.0))
+    else:
+        fig = ax.figure  # type: ignore[attr-defined]
+    loci = np.asarray(cl.loci)  # type: ignore[attr-defined]
+    for i, lam in enumerate(loci):
+        lam = lam[np.isfinite(lam)]
+        lw = 2.0 if i == cl.deciding else 1.0  # type: ignore[attr-defined]
+        ax.plot(lam.real, lam.imag, lw=lw, color=f"C{i}", label=f"λ{i + 1}")  # type: ignore
+        ax.plot(lam.real, -lam.imag, lw=0.6, ls="--", color=f"C{i}")  # type: ignore
+    th = np.linspace(0, 2 * np.pi, 200)
+    ax.plot(np.cos(th), np.sin(th), color="0.7", lw=0.6)  # type: ignore[attr-defined]
+    ax.plot([-1], [0], "rx", ms=9, label="−1")  # type: ignore[attr-defined]
+    ax.set_xlim(-radius, radius)  # type: ignore[attr-defined]
+    ax.set_ylim(-radius, radius)  # type: ignore[attr-defined]
+    ax.set_aspect("equal")  # type: ignore[attr-defined]
+    ax.set_xlabel("Re λ")  # type: ignore[attr-defined]
+    ax.set_ylabel("Im λ")  # type: ignore[attr-defined]
+    ax.set_title(f"Characteristic loci: N = {cl.encirclements}, deciding λ{cl.deciding + 1} "  # type: ignore
+                 f"(common gain factor {cl.deciding_gain:.3g})", fontsize=9)  # type: ignore
+    ax.grid(True, alpha=0.3)  # type: ignore[attr-defined]
+    ax.legend(fontsize=7)  # type: ignore[attr-defined]
     return fig
