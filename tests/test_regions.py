@@ -269,6 +269,9 @@ def test_random_loops_all_methods_agree(case: dict, seed: int) -> None:
                                    methods=regions.METHODS)
     for name in reg.methods:
         assert reg.disagreement(name) == 0, name
+    json.dumps(reg.to_dict(), allow_nan=False)     # strict JSON (ω = inf becomes null)
+    if case.get("feedthrough") and not case["discrete"]:   # ill-posed k: the ω → ∞ conic
+        assert any(c.kind == "infinity" for c in reg.boundary)
     if seed == 0:                                  # and python-control's feedback poles
         bf = brute_force(loop, reg)
         far = ~reg.near_boundary(1.0)

@@ -125,7 +125,7 @@ class BoundaryCurve:
     def to_dict(self) -> dict[str, Any]:
         """Plain-Python form for JSON."""
         return {"kind": self.kind, "k1": self.k1.tolist(), "k2": self.k2.tolist(),
-                "omega": self.omega.tolist()}
+                "omega": [float(w) if math.isfinite(w) else None for w in self.omega]}
 
 
 @dataclass(frozen=True)
