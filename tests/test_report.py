@@ -245,7 +245,16 @@ def check_lateral(data: dict[str, Any]) -> int:
     ol = loop.open_loop_poles()
     abscissa = float(np.max(poles.real))
     verdicts = {m: methods.is_stable(loop, m) for m in methods.METHODS}
+    rd, cl, lm = (methods.return_difference(loop), methods.characteristic_loci(loop),
+                  methods.loop_margins(loop))
     n = assert_same(data, {
+        "curves": {
+            "return_difference": {"omega": rd.omega, "det_real": rd.det.real,
+                                  "det_imag": rd.det.imag},
+            "characteristic_loci": {"omega": cl.omega, "loci_real": cl.loci.real,
+                                    "loci_imag": cl.loci.imag},
+            "loop_at_a_time": {c.name: {"omega": c.omega, "real": c.response.real,
+                                        "imag": c.response.imag} for c in lm}},
         "channels": ["rudder", "aileron"], "delay_s": loop.delay, "discrete": False,
         "closed_loop_poles_real": poles.real, "closed_loop_poles_imag": poles.imag,
         "open_loop_poles_real": ol.real, "open_loop_poles_imag": ol.imag,

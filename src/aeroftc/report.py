@@ -793,6 +793,42 @@ def _lateral_section(inp: DemoInput) -> Section:
         "characteristic_loci": cl.to_dict(), "output_cut": oc.to_dict(),
         "methods_agree": agree,
     }
+    data["curves"] = {
+        "return_difference": {"omega": rd.omega, "det_real": rd.det.real,
+                              "det_imag": rd.det.imag},
+        "characteristic_loci": {"omega": cl.omega, "loci_real": cl.loci.real,
+                                "loci_imag": cl.loci.imag},
+        "loop_at_a_time": {c.name: {"omega": c.omega, "real": c.response.real,
+                                    "imag": c.response.imag} for c in lm},
+    }
+    curve_tables = [
+        ReportTable("return_difference_curve", "det(I + L(jω)) as drawn",
+                    ("omega", "re", "im"),
+                    tuple((float(w), float(z.real), float(z.imag))
+                          for w, z in zip(rd.omega, rd.det, strict=True)), show=False),
+        ReportTable("loci_curve", "characteristic loci λ_i(L(jω)) as drawn",
+                    ("omega", *[f"{part}_{k + 1}" for k in range(cl.loci.shape[0])
+                                for part in ("re", "im")]),
+                    tuple((float(w), *[float(v) for z in cl.loci[:, i]
+                                       for v in (z.real, z.imag)])
+                          for i, w in enumerate(cl.omega)), show=False),
+        *[ReportTable(f"broken_loop_{c.name}", f"l_{c.name}(jω), the loop broken at {c.name}, "
+                      "as drawn", ("omega", "re", "im"),
+                      tuple((float(w), float(z.real), float(z.imag))
+                            for w, z in zip(c.omega, c.response, strict=True)), show=False)
+          for c in lm],
+    ]
+    pm = plots_module()
+    figures = (
+        ReportFigure("loop_margins", "One loop broken at a time, the other closed (paper 2, "
+                     "method 2): Bode plots with the gain and phase margins.",
+                     pm.plot_loop_margins(lm)),
+        ReportFigure("return_difference", "Nyquist plot of det(I + L(jω)) (paper 2's "
+                     "det(E − W^u), eqs. 3–4): the encirclements of the origin decide.",
+                     pm.plot_return_difference(rd)),
+        ReportFigure("characteristic_loci", "Characteristic loci λ_i(L(jω)) (paper 2, eq. 13) "
+                     "near −1; paper 2 plots −λ_i against +1.", pm.plot_characteristic_loci(cl)),
+    )
     gm_min = min(c.gain_margin for c in lm)
     notes = [
         "Paper 2 prints no plant numbers or gains: the plant is paper 1's lateral block and the "
@@ -820,8 +856,8 @@ def _lateral_section(inp: DemoInput) -> Section:
                             "other closed (paper 2, method 2).",
                             ("channel", "gain margin ×", "lower gain margin ×",
                              "phase margin (deg)", "delay margin (s)", "min |1 + l_i|"),
-                            mrows)),
-        data=data, notes=tuple(notes))
+                            mrows), *curve_tables),
+        figures=figures, data=data, notes=tuple(notes))
 
 
 def _without_timings(obj: Any) -> Any:
