@@ -50,7 +50,7 @@ def best_of(fn, repeat: int) -> float:  # type: ignore[no-untyped-def]
 
 
 def main() -> None:
-    rng = np.random.default_rng(0)
+    np.random.seed(0)  # noqa: NPY002 - control.rss uses the global generator
     w = np.logspace(-2, 3, 1000)
     print(f"python-control {control.__version__}, slycot: "
           f"{'yes (TB05AD)' if HAVE_SLYCOT else 'no (LAPACK solve per frequency)'}; "

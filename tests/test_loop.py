@@ -1,4 +1,4 @@
-"""Tests of aeroftc.loop: Loop construction and errors, responses, gains, files, the lateral example."""
+"""Tests of aeroftc.loop: construction and errors, responses, gains, files, the lateral example."""
 
 from __future__ import annotations
 
@@ -15,6 +15,11 @@ from aeroftc.loop import LATERAL_DESIGN, Loop, lateral_example, load_loop, save_
 from aeroftc.lti import StateSpaceData, frequency_response
 
 W = np.logspace(-2, 2, 60)
+
+
+@pytest.fixture(autouse=True)
+def _seed() -> None:
+    np.random.seed(20261213)  # noqa: NPY002 - control.rss uses the global generator
 
 
 def _pc(sys: object, w: np.ndarray) -> np.ndarray:

@@ -29,6 +29,11 @@ from aeroftc.lti import (
 )
 
 
+@pytest.fixture(autouse=True)
+def _seed() -> None:
+    np.random.seed(20261213)  # noqa: NPY002 - control.rss uses the global generator
+
+
 def _rel_err(a: np.ndarray, b: np.ndarray) -> float:
     return float(np.max(np.abs(a - b) / np.maximum(np.abs(b), 1e-300)))
 
@@ -45,7 +50,7 @@ def test_equals_python_control(n: int, p: int, m: int, seed: int) -> None:
     # python-control (without slycot) solves (jωI - A) x = B per frequency with LAPACK;
     # both are backward stable, so the relative difference is a few eps times the
     # conditioning of jωI - A; 1e-9 is the accuracy bar.
-    rng = np.random.default_rng(seed + 100 * n)
+    np.random.seed(seed + 100 * n)  # noqa: NPY002 - control.rss uses the global generator
     sys = control.rss(n, p, m, strictly_proper=False)
     w = np.concatenate([[0.0], np.logspace(-3, 3, 300)])
     ref = _pc_response(sys, w)

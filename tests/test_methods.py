@@ -34,6 +34,11 @@ from aeroftc.methods import (
 FREQ_METHODS = [m for m in METHODS if m != "poles"]
 
 
+@pytest.fixture(autouse=True)
+def _seed() -> None:
+    np.random.seed(20261213)  # noqa: NPY002 - control.rss uses the global generator
+
+
 # ---------------------------------------------------------------------------
 # random multi-loop systems: every verdict equals the closed-loop poles'
 

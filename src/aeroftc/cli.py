@@ -772,8 +772,8 @@ def stability_cmd(
             "warnings": warnings})
         return
     kind = "continuous" if lp.dt is None else f"discrete T0 = {lp.dt:g} s"
-    table = Table(title=f"{lp.name}: {lp.n_channels} loops ({kind}), gains "
-                        f"{', '.join(f'{n}={g:g}' for n, g in zip(lp.channel_names, lp.gains, strict=True))}",
+    gtxt = ", ".join(f"{n}={g:g}" for n, g in zip(lp.channel_names, lp.gains, strict=True))
+    table = Table(title=f"{lp.name}: {lp.n_channels} loops ({kind}), gains {gtxt}",
                   caption="each loop broken at its plant input, the others closed "
                           "(paper 2, eqs. 7, 9-12); GM = smallest upward gain factor, "
                           "GM↓ = largest downward one")

@@ -158,9 +158,9 @@ class Loop:
                 raise LoopError(f"{who} has sampling period {s.dt} s but the loop's is {dt} s; "
                                 "every discrete element must use the loop's dt")
         if dt is not None and K.dt is None and K.n_states > 0:
-            raise LoopError("the loop is discrete (dt = %g s) but the controller is continuous; "
-                            "give a discrete controller (e.g. control.c2d(K, dt, 'tustin')) or a "
-                            "static gain" % dt)
+            raise LoopError(f"the loop is discrete (dt = {dt:g} s) but the controller is "
+                            "continuous; give a discrete controller (e.g. control.c2d(K, dt, "
+                            "'tustin')) or a static gain")
         if K.n_states == 0:
             K = StateSpaceData(K.A, K.B, K.C, K.D, dt)
         if P.n_states == 0 and P.dt is None and dt is not None:

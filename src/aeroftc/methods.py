@@ -150,7 +150,7 @@ class _Analysis:
     L: np.ndarray  # (m, m, N)
     det: np.ndarray  # det(I + L)
     sub_det: np.ndarray  # (m, N) det(I + L_oo) with channel i open
-    l: np.ndarray  # (m, N) the loop-at-a-time transfer functions
+    l: np.ndarray  # noqa: E741 - (m, N) the loop-at-a-time transfer functions l_i
     open_unstable: int
     indented: tuple[complex, ...]  # indented open-loop poles (s-plane, upper half)
     warnings: list[str] = field(default_factory=list)
@@ -1353,7 +1353,6 @@ def output_cut(loop: Loop, omega: object = None) -> OutputCut:
         Lo = loop.output_frequency_response(w)
     Ei = _eig_stack(Li)  # (N, m)
     Eo = _eig_stack(Lo)  # (N, p)
-    k = min(m, p)
     big, small = (Eo, Ei) if p >= m else (Ei, Eo)
     with np.errstate(all="ignore"):
         norm = np.maximum(1.0, np.abs(np.moveaxis(Lo if p >= m else Li, 2, 0)).sum(axis=(1, 2)))

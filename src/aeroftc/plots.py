@@ -506,8 +506,9 @@ def plot_loop_margins(margins: object) -> Figure:
                         fontsize=7, color="C3", xytext=(4, -10), textcoords="offset points")
         if np.isfinite(c.phase_margin_frequency):
             ap.axvline(c.phase_margin_frequency, color="C2", lw=0.8)
+            y = ph[np.argmin(np.abs(w - c.phase_margin_frequency))]
             ap.annotate(f"PM = {c.phase_margin:.3g}°, DM = {c.delay_margin:.3g} s",
-                        (c.phase_margin_frequency, ph[np.argmin(np.abs(w - c.phase_margin_frequency))]),
+                        (c.phase_margin_frequency, y),
                         fontsize=7, color="C2", xytext=(4, 6), textcoords="offset points")
         am.set_title(f"loop '{c.name}' broken, others closed"
                      + ("" if c.stable else " — UNSTABLE"), fontsize=9)
