@@ -432,6 +432,13 @@ def test_bad_input() -> None:
         characteristic_loci(dl, [1.0, 100.0])
 
 
+def test_neutral_delayed_loop_is_flagged() -> None:
+    # static 2.0 through a delay: 1 + 2 e^{-sτ} = 0 has roots with Re s = ln 2 / τ > 0 at
+    # every frequency band — a neutral system; the result must say its verdict is unreliable
+    rd = return_difference(Loop(2.0, 1.0, delay=0.1))
+    assert any("neutral-type" in w for w in rd.warnings)
+
+
 def test_results_to_dict_are_plain() -> None:
     loop = lateral_example()
     import json

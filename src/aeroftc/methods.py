@@ -168,8 +168,9 @@ def _characteristic_frequencies(loop: Loop) -> np.ndarray:
         mags += list(np.abs(np.log(cl.astype(complex))) / loop.dt)
     else:
         mags += list(np.abs(pol))
-        if not np.any(loop.delay > 0):  # (with delays these include the Padé poles)
-            mags += list(np.abs(closed_loop_poles(loop)))
+        # closed-loop poles (with delays via Padé, whose extra poles only widen the range):
+        # every closed-loop pole then lies inside the contour's arc of radius 1e3 x max
+        mags += list(np.abs(closed_loop_poles(loop)))
         mags += [1.0 / t for t in loop.delay if t > 0]
     arr = np.array([x for x in mags if np.isfinite(x) and x > 1e-9])
     return arr if arr.size else np.array([1.0])
@@ -388,6 +389,14 @@ def _build_analysis(loop: Loop) -> _Analysis:
         seg(start, W)
         pieces.append(_Piece("arc", lambda t: W * np.exp(1j * (np.pi / 2) * (1.0 - t)),
                              np.linspace(0, 1, 65)))
+    if not discrete and np.any(loop.delay > 0):
+        rho = float(np.max(np.abs(np.linalg.eigvals(
+            np.diag(loop.gains) @ loop.controller.D @ loop.plant.D))))
+        if rho >= 1.0:
+            warnings.append(
+                f"neutral-type loop: the delayed feedthrough diag(k) D_K D_P has spectral radius "
+                f"{rho:.3g} >= 1, so the closed loop has roots at arbitrarily high frequency; "
+                "the frequency verdicts (and the Padé poles) are not reliable")
     _refine(loop, pieces, warnings)
     s = np.concatenate([pc.fn(pc.t) for pc in pieces])
     kind = np.concatenate([[pc.kind] * pc.t.size for pc in pieces])
