@@ -48,7 +48,8 @@ def _random_loop(rng: np.random.Generator, kind: str) -> Loop:
     p = int(rng.integers(1, 4))
     n = int(rng.integers(1, 5))
     A = rng.normal(size=(n, n)) - np.eye(n) * rng.uniform(-0.5, 2.0)  # often unstable
-    P = StateSpaceData(A, rng.normal(size=(n, m)), rng.normal(size=(p, n)), np.zeros((p, m)))
+    Dp = rng.normal(size=(p, m)) * 0.5 if kind == "proper" else np.zeros((p, m))
+    P = StateSpaceData(A, rng.normal(size=(n, m)), rng.normal(size=(p, n)), Dp)
     nk = int(rng.integers(0, 3))
     Ak = -np.diag(rng.uniform(0.2, 3.0, nk))
     if nk and rng.random() < 0.35:
@@ -56,7 +57,7 @@ def _random_loop(rng: np.random.Generator, kind: str) -> Loop:
     K = StateSpaceData(Ak, rng.normal(size=(nk, p)), rng.normal(size=(m, nk)),
                        rng.normal(size=(m, p)) * rng.uniform(0.1, 2.0))
     delay = rng.uniform(0.0, 0.3, m) if kind == "delay" else None
-    if kind == "discrete":
+    if kind == "discrete" or (kind == "proper" and rng.random() < 0.5):
         dt = float(rng.uniform(0.05, 0.3))
         K = zoh_discretize(K, dt) if nk else StateSpaceData(K.A, K.B, K.C, K.D, dt)
         delay = rng.uniform(0.0, 0.3, m) if rng.random() < 0.5 else None
@@ -65,11 +66,12 @@ def _random_loop(rng: np.random.Generator, kind: str) -> Loop:
 
 
 @pytest.mark.parametrize("kind, count, seed", [("rational", 110, 1), ("delay", 70, 2),
-                                               ("discrete", 80, 3)])
+                                               ("discrete", 80, 3), ("proper", 40, 4)])
 def test_every_method_agrees_with_closed_loop_poles(kind: str, count: int, seed: int) -> None:
-    """Hundreds of random loops (260 in all): m, p in 1..3, n in 1..4, random (often
+    """Hundreds of random loops (300 in all): m, p in 1..3, n in 1..4, random (often
     unstable) plants, dynamic controllers with integrators, delays up to 0.3 s, discrete
-    loops with fractional delays.
+    loops with fractional delays, and proper plants (feedthrough D_P, half of them discrete:
+    the contour's arc then ends at det(I + D_L) ≠ 1).
 
     Cases within 1e-3 of the boundary (max Re s or max |z| − 1) are skipped: there the
     ground truth itself is uncertain (Padé error for delays, rounding); with delays a case
