@@ -202,3 +202,29 @@ def test_sample_delay_and_connections() -> None:
     assert np.allclose(ser, 2.0 / ((1j * w + 1.0) * (1j * w + 3.0)), rtol=1e-13)
     bd = frequency_response(block_diagonal([a, b]), w)
     assert np.allclose(bd[1, 1], 2.0 / (1j * w + 3.0)) and np.all(bd[0, 1] == 0)
+
+
+@given(st.integers(1, 9), st.integers(1, 3), st.integers(1, 3), st.integers(0, 10_000),
+       st.booleans())
+@settings(max_examples=30, deadline=None)
+def test_property_equals_direct_solve_including_defective(n: int, m: int, p: int, seed: int,
+                                                          defective: bool) -> None:
+    # A = V J V^-1 with J a single Jordan block (defective) or random; the reference is a
+    # dense LAPACK solve of (sI - A) X = B at each frequency, in the same floating point.
+    rng = np.random.default_rng(seed)
+    if defective:
+        J = np.eye(n) * rng.uniform(-2.0, -0.1) + np.eye(n, k=1)
+        V = rng.normal(size=(n, n)) + 3 * np.eye(n)
+        A = V @ J @ np.linalg.inv(V)
+    else:
+        A = rng.normal(size=(n, n))
+    B, C, D = rng.normal(size=(n, m)), rng.normal(size=(p, n)), rng.normal(size=(p, m))
+    w = np.array([0.05, 0.7, 3.0, 40.0]) + 0.013
+    ref = np.stack([C @ np.linalg.solve(1j * wk * np.eye(n) - A, B) + D for wk in w], axis=2)
+    cond = max(np.linalg.cond(1j * wk * np.eye(n) - A) for wk in w)
+    for method in ("schur", "hessenberg"):
+        got = frequency_response(StateSpaceData(A, B, C, D), w, method=method)
+        # both backward stable: error <~ n eps cond(sI - A) relative to the scale of the terms
+        scale = np.abs(C).sum() * np.abs(B).sum() * max(
+            np.linalg.norm(np.linalg.inv(1j * wk * np.eye(n) - A), 2) for wk in w) + np.abs(D).max()
+        assert np.max(np.abs(got - ref)) <= 1e-13 * n * cond * scale + 1e-300, method
