@@ -15,8 +15,9 @@ is handled as accurately as any other matrix):
   scaling) and reduced once to real Schur form ``T = Zᵀ A Z`` (LAPACK ``dgees``,
   itself Hessenberg reduction + QR iteration).  Since only the diagonal of
   ``sI − T`` depends on the frequency, the back substitution for *all*
-  frequencies couples blocks of rows through one real matrix product (BLAS-3);
-  within a block of ~32 rows it runs row by row, vectorised over frequency.
+  frequencies couples halves of the rows through one real matrix product
+  (BLAS-3), recursively, down to the 1x1 / 2x2 diagonal blocks, which are solved
+  vectorised over frequency.
   Triangular back substitution is backward stable.
 * ``method="hessenberg"``: Laub's method (that of SLICOT ``TB05AD``, which
   python-control calls one frequency at a time): ``H = Qᵀ A Q`` once, then
@@ -471,7 +472,6 @@ def evaluate(sys: object, x: object, *, method: str = "schur") -> np.ndarray:
 
 
 _SCHUR_CACHE: dict[int, tuple[object, tuple[np.ndarray, ...]]] = {}
-_BLOCK = 32
 
 
 def _schur_cached(ss: StateSpaceData) -> tuple[np.ndarray, ...]:
@@ -498,14 +498,48 @@ def _rmul(M: np.ndarray, X: np.ndarray) -> np.ndarray:
     return (M @ Xc.view(float)).view(complex)
 
 
+def _tri_solve(T: np.ndarray, X: np.ndarray, sv: np.ndarray,
+               blocks: list[tuple[int, int]], b0: int, b1: int) -> None:
+    """In place: rows of diagonal blocks b0..b1-1 of X ← (sI − T)⁻¹ X (rows below solved).
+
+    Recursive halving: solve the lower half, subtract its coupling from the upper
+    half's right-hand sides with one real matrix product, solve the upper half.  Memory
+    traffic O(n log n) rows instead of O(n · block) for row-by-row updates.
+    """
+    if b1 - b0 <= 4:
+        for q in range(b1 - 1, b0 - 1, -1):
+            st, sz = blocks[q]
+            end = blocks[b1 - 1][0] + blocks[b1 - 1][1]
+            acc = X[st:st + sz]
+            if st + sz < end:
+                acc = acc + _rmul(T[st:st + sz, st + sz:end], X[st + sz:end])
+            if sz == 1:
+                X[st] = acc[0] / (sv - T[st, st])
+            else:
+                a, b = T[st, st], T[st, st + 1]
+                cc, d = T[st + 1, st], T[st + 1, st + 1]
+                sa, sd = sv - a, sv - d
+                det = sa * sd - b * cc
+                x0 = (sd * acc[0] + b * acc[1]) / det
+                X[st + 1] = (cc * acc[0] + sa * acc[1]) / det
+                X[st] = x0
+        return
+    mid = (b0 + b1) // 2
+    _tri_solve(T, X, sv, blocks, mid, b1)
+    i0, im = blocks[b0][0], blocks[mid][0]
+    i1 = blocks[b1 - 1][0] + blocks[b1 - 1][1]
+    X[i0:im] += _rmul(T[i0:im, im:i1], X[im:i1])
+    _tri_solve(T, X, sv, blocks, b0, mid)
+
+
 def _schur_response(ss: StateSpaceData, s: np.ndarray) -> np.ndarray:
     """``C̃ (sI − T)⁻¹ B̃`` for all s by blocked back substitution (T quasi-triangular).
 
-    Only the diagonal of ``sI − T`` depends on s, so the coupling between blocks of
-    rows is one real matrix product over all frequencies at once (BLAS-3); inside a
-    block of about 32 rows the substitution runs over its 1x1 and 2x2 diagonal blocks,
-    vectorised over frequency (2x2 blocks — complex-conjugate eigenvalue pairs of the
-    real Schur form — by the explicit 2x2 inverse).
+    Only the diagonal of ``sI − T`` depends on s, so the coupling between halves of
+    the rows is one real matrix product over all frequencies at once (BLAS-3), applied
+    recursively (:func:`_tri_solve`); the 1x1 and 2x2 diagonal blocks (2x2: complex-
+    conjugate eigenvalue pairs of the real Schur form, by the explicit 2x2 inverse) are
+    solved vectorised over frequency.
     """
     T, Bt, Ct = _schur_cached(ss)
     n = T.shape[0]
@@ -527,39 +561,16 @@ def _schur_response(ss: StateSpaceData, s: np.ndarray) -> np.ndarray:
     while k < n:
         starts.append(k)
         k += 2 if sub[k] else 1
-    sizes = np.diff(starts + [n])
-    # row blocks of about _BLOCK rows that never split a 2x2 block
-    cuts = [0]
-    for st, sz in zip(starts, sizes, strict=True):
-        if st + sz - cuts[-1] >= _BLOCK:
-            cuts.append(st + sz)
-    if cuts[-1] != n:
-        cuts.append(n)
+    sizes = np.diff(starts + [n]).tolist()
     out = np.empty((Lm.shape[0], r, N), dtype=complex)
-    chunk = max(1, int(4e6 // max(1, n * r)))  # ~64 MB of X per chunk
+    chunk = max(1, int(2e6 // max(1, n * r)))  # X and the right-hand sides: ~64 MB per chunk
     blocks = list(zip(starts, sizes, strict=True))
     for lo in range(0, N, chunk):
         sc = s[lo:lo + chunk]
         Nc = sc.size
-        X = np.empty((n, r * Nc), dtype=complex)
-        for c in range(len(cuts) - 1, 0, -1):
-            i0, i1 = cuts[c - 1], cuts[c]
-            rhs = np.repeat(R[i0:i1].astype(complex), Nc, axis=1)  # column j*Nc + f
-            if i1 < n:
-                rhs += _rmul(T[i0:i1, i1:], X[i1:])
-            for st, sz in reversed([b for b in blocks if i0 <= b[0] < i1]):
-                acc = rhs[st - i0:st - i0 + sz]
-                if st + sz < i1:
-                    acc = acc + _rmul(T[st:st + sz, st + sz:i1], X[st + sz:i1])
-                sv = np.tile(sc, r)
-                if sz == 1:
-                    X[st] = acc[0] / (sv - T[st, st])
-                else:
-                    a, b = T[st, st], T[st, st + 1]
-                    cc, d = T[st + 1, st], T[st + 1, st + 1]
-                    det = (sv - a) * (sv - d) - b * cc
-                    X[st] = ((sv - d) * acc[0] + b * acc[1]) / det
-                    X[st + 1] = (cc * acc[0] + (sv - a) * acc[1]) / det
+        sv = np.tile(sc, r)  # column j*Nc + f holds frequency f of right-hand side j
+        X = np.repeat(R.astype(complex), Nc, axis=1)  # right-hand sides, overwritten by X
+        _tri_solve(T, X, sv, blocks, 0, len(blocks))
         out[:, :, lo:lo + Nc] = _rmul(Lm, X).reshape(Lm.shape[0], r, Nc)
     return out.transpose(1, 0, 2) if dual else out
 
