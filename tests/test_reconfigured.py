@@ -141,3 +141,24 @@ def test_stability_domain_on_request() -> None:
     h, p = st.case("healthy").region, st.case("pseudo-inverse").region
     assert h.is_stable(1.0, 1.0) and p.is_stable(1.0, 1.0)
     np.testing.assert_array_equal(h.stable, p.stable)
+
+
+def test_pitch_damper_on_the_stabilizer_shows_what_xi_does() -> None:
+    # With the pitch damper on the stabilizer channel, the stabilizer failure cuts the damper:
+    # the printed model's phugoid (0.013 ± 0.199j) returns unless H moves the channel elsewhere.
+    ac = aeroftc.airliner()
+    law = aeroftc.airliner_law(ac, pitch_surface="stabilizer")
+    el = ac.B[3, 0] + ac.B[3, 1]
+    assert law.mixer[2, 2] == pytest.approx(el / ac.B[3, 2])
+    study = aeroftc.reconfigured_cases(ac, "stabilizer", law, xis=[4], margins=False)
+    healthy = study.case("healthy")
+    failed = study.case("failed, no reconfiguration")
+    pinv = study.case("pseudo-inverse")
+    assert healthy.stable and pinv.stable and study.case("selected").stable
+    assert not failed.stable and not study.case("xi=4").stable
+    phugoid = np.linalg.eigvals(ac.A[:4, :4])
+    assert failed.spectral_abscissa == pytest.approx(phugoid.real.max(), rel=1e-6)
+    # ε = 0: B_f H = B, so the pseudo-inverse loop has the healthy loop's slowest mode
+    assert pinv.spectral_abscissa == pytest.approx(healthy.spectral_abscissa, rel=1e-6)
+    with pytest.raises(aeroftc.LoopError, match="pitch_surface"):
+        aeroftc.airliner_law(ac, pitch_surface="canard")

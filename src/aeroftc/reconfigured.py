@@ -107,8 +107,15 @@ class FlightLaw:
             raise LoopError("delay_s and actuator_time_constant_s must be >= 0 seconds")
 
 
-def airliner_law(model: Aircraft | None = None) -> FlightLaw:
+def airliner_law(model: Aircraft | None = None, *, pitch_surface: str = "elevator") -> FlightLaw:
     """Paper 2's lateral law plus a pitch damper, for paper 1's airliner.
+
+    ``pitch_surface="stabilizer"`` sends the pitch damper's command to the
+    stabilizer channel instead of the two elevators, scaled by the ratio of
+    their pitch-moment effectiveness (row ``omega_z`` of B) so that the healthy
+    pitch loop has the same moment gain; then a stabilizer failure cuts the
+    damper unless the reconfiguration moves the stabilizer channel elsewhere
+    (paper 1's Fig. 2 scenario, with the loop closed).
 
     Channels ``("rudder", "aileron", "elevator")``: the rudder command goes to
     the rudder channel, the aileron command differentially to the ailerons
@@ -150,16 +157,31 @@ def airliner_law(model: Aircraft | None = None) -> FlightLaw:
         G[su.index("rudder"), 0] = 1.0
         G[su.index("aileron_left"), 1] = 1.0
         G[su.index("aileron_right"), 1] = -1.0
-        G[su.index("elevator_left"), 2] = 1.0
-        G[su.index("elevator_right"), 2] = 1.0
+        if pitch_surface == "elevator":
+            G[su.index("elevator_left"), 2] = 1.0
+            G[su.index("elevator_right"), 2] = 1.0
+        elif pitch_surface == "stabilizer":
+            q = ac.state_index("omega_z") if "omega_z" in ac.states else None
+            el = ac.B[q, su.index("elevator_left")] + ac.B[q, su.index("elevator_right")] \
+                if q is not None else 0.0
+            st = ac.B[q, su.index("stabilizer")] if q is not None else 0.0
+            if st == 0 or el == 0:
+                raise LoopError("pitch_surface='stabilizer' needs a state omega_z on which both "
+                                "the elevators and the stabilizer act")
+            G[su.index("stabilizer"), 2] = el / st
+        else:
+            raise LoopError(f"pitch_surface is {pitch_surface!r}; expected 'elevator' or "
+                            "'stabilizer'")
     except ValueError:
-        raise LoopError(f"airliner_law needs the surfaces rudder, aileron_left/right and "
-                        f"elevator_left/right; model {ac.name!r} has {', '.join(su)}") from None
+        raise LoopError(f"airliner_law needs the surfaces rudder, aileron_left/right, "
+                        f"elevator_left/right (and stabilizer for pitch_surface='stabilizer'); "
+                        f"model {ac.name!r} has {', '.join(su)}") from None
     return FlightLaw(controller=K, outputs=outs, mixer=G,
                      channels=("rudder", "aileron", "elevator"),
                      delay_s=LATERAL_DESIGN["computing_delay_s"],
                      actuator_time_constant_s=LATERAL_DESIGN["actuator_time_constant_s"],
-                     name="paper 2 lateral law + pitch damper")
+                     name="paper 2 lateral law + pitch damper"
+                          + ("" if pitch_surface == "elevator" else " on the stabilizer"))
 
 
 def reconfigured_loop(model: Aircraft, law: FlightLaw, H: object = None, *,
