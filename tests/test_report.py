@@ -318,10 +318,13 @@ def check_region(data: dict[str, Any]) -> int:
 
 
 def check_closed_loop(data: dict[str, Any]) -> int:
-    from aeroftc.reconfigured import reconfigured_cases
+    from aeroftc.reconfigured import airliner_law, reconfigured_cases
 
-    study = reconfigured_cases(aeroftc.airliner(), "stabilizer")
+    ac = aeroftc.airliner()
+    study = reconfigured_cases(ac, "stabilizer", airliner_law(ac, pitch_surface="stabilizer"))
     n = assert_same(data, study.to_dict())
+    # the stabilizer failure cuts the pitch damper: unstable until reconfigured
+    assert [c["stable"] for c in data["cases"]] == [True, False, True, True]
     labels = [c["case"] for c in data["cases"]]
     assert labels == ["healthy", "failed, no reconfiguration", "pseudo-inverse", "selected"]
     # independently: the healthy closed loop through H = I is python-control's feedback

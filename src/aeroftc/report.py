@@ -952,9 +952,13 @@ def plots_module() -> Any:
 
 
 def _closed_loop_section(inp: DemoInput) -> Section:
-    from .reconfigured import reconfigured_cases
+    from .reconfigured import airliner_law, reconfigured_cases
 
-    study = reconfigured_cases(inp.aircraft, inp.failed)
+    # paper 1's case: the pitch damper acts through the stabilizer channel, so the failure cuts
+    # it unless the reconfiguration moves that channel to the healthy surfaces
+    pitch = "stabilizer" if inp.paper1_case else "elevator"
+    law = airliner_law(inp.aircraft, pitch_surface=pitch)
+    study = reconfigured_cases(inp.aircraft, inp.failed, law)
     rows = []
     chans = ([] if study.cases[0].disk is None
              else [d.channels[0] for d in study.cases[0].disk.loop_at_a_time])
@@ -970,9 +974,17 @@ def _closed_loop_section(inp: DemoInput) -> Section:
     healthy = study.cases[0]
     same = all(np.allclose(np.sort_complex(c.poles), np.sort_complex(healthy.poles))
                for c in study.cases)
-    notes = ["The flight law (aeroftc.airliner_law: paper 2's lateral law plus a pitch damper on "
-             "the elevators; gains ours, paper 1 prints no law) acts through u_p = H u, so the "
-             "loop sees the reconfigured effectiveness B_f H."]
+    notes = [f"The flight law (aeroftc.airliner_law(pitch_surface={pitch!r}): paper 2's "
+             f"lateral law plus a pitch damper through the {pitch} channel; gains ours, paper 1 "
+             "prints no law) acts through u_p = H u, so the loop sees the reconfigured "
+             "effectiveness B_f H."]
+    unstable = [c.label for c in study.cases if not c.stable]
+    if unstable:
+        why = (" (here the pitch damper, and the printed model's phugoid is slightly "
+               "unstable)" if pitch == "stabilizer" else "")
+        notes.append("Unstable: " + ", ".join(unstable) + ". Without reconfiguration the "
+                     f"feedback through the failed channel is lost{why}; a reconfiguration law "
+                     "gives that channel back to the healthy surfaces.")
     if same:
         notes.append("Every case has the same closed-loop poles: the law never commands the "
                      "failed channel, so redistributing that channel's command (the only column "
