@@ -36,6 +36,18 @@ def test_ci_runs_the_readme_test_command() -> None:
     assert "README.md" in (ROOT / ".ci" / "run").read_text()
 
 
+PUBLIC_MODULES = {
+    "allocation", "cli", "constrained", "coverage", "errors", "failures", "front", "loop", "lti",
+    "margins", "methods", "model", "plots", "reconfiguration", "reconfigured", "regions",
+    "report", "simulation",
+}
+
+
 def test_public_api_is_explicit() -> None:
     for name in aeroftc.__all__:
         assert hasattr(aeroftc, name), name
+    assert len(set(aeroftc.__all__)) == len(aeroftc.__all__)
+    # like scipy's test_public_api: a new public module is a decision, not an accident
+    found = {m.name for m in pkgutil.iter_modules(aeroftc.__path__)
+             if not m.name.startswith("_")}
+    assert found == PUBLIC_MODULES

@@ -7,6 +7,7 @@ frequency methods (Bazhenov, Kozyaichev, Korolev 2019/2020).
 
 from __future__ import annotations
 
+# model → failures → reconfiguration (paper 1, and beyond it)
 from .errors import (
     AeroftcError,
     FailureError,
@@ -24,12 +25,12 @@ from .reconfiguration import (
     reconfigure,
     worst_case_deflection,
 )
-from .allocation import ALLOCATION_METHODS, Allocation, allocate
-from .constrained import ConstrainedReconfiguration, failure_envelope, reconfigure_within_limits
 from .front import FrontLaw, ParetoFront, pareto_front
-
+from .constrained import ConstrainedReconfiguration, failure_envelope, reconfigure_within_limits
+from .allocation import ALLOCATION_METHODS, Allocation, allocate
 from .coverage import Coverage, CoverageEntry, coverage
 
+# → simulation
 from .simulation import (
     Command,
     ControlLaw,
@@ -44,6 +45,7 @@ from .simulation import (
     simulate_many,
 )
 
+# → loops and frequency methods (paper 2) → regions and margins
 from .lti import StateSpaceData, frequency_response
 from .loop import Loop, lateral_example, load_loop, save_loop
 from .methods import (
@@ -61,6 +63,8 @@ from .methods import (
 )
 from .regions import BoundaryCurve, MethodDomain, StabilityRegion, stability_region
 from .margins import DiskMargin, DiskMargins, disk_margins, mu_bounds, worst_case_loop
+
+# both papers together: the reconfigured aircraft in closed loop
 from .reconfigured import (
     FlightLaw,
     ReconfiguredCase,
@@ -70,85 +74,86 @@ from .reconfigured import (
     reconfigured_loop,
 )
 
+# → the report of `aeroftc demo`
 from .report import Report, build_report, write_report
 
 __version__ = "0.1.0"
 
 __all__ = [
-    "ChannelMargins",
-    "CharacteristicLoci",
-    "LoopMargins",
-    "OutputCut",
-    "ReturnDifference",
-    "characteristic_loci",
-    "is_stable",
-    "loop_margins",
-    "output_cut",
-    "return_difference",
-    "Report",
-    "build_report",
-    "write_report",
-    "ALLOCATION_METHODS",
-    "Allocation",
-    "ConstrainedReconfiguration",
-    "FrontLaw",
-    "ParetoFront",
-    "allocate",
-    "failure_envelope",
-    "pareto_front",
-    "reconfigure_within_limits",
-    "Command",
-    "ControlLaw",
-    "LimitUse",
-    "Scenario",
-    "Signal",
-    "SimulationBatch",
-    "SimulationResult",
-    "parse_command",
-    "scenarios",
-    "simulate",
-    "simulate_many",
-    "BoundaryCurve",
-    "MethodDomain",
-    "StabilityRegion",
-    "stability_region",
-    "Loop",
-    "StateSpaceData",
-    "closed_loop_poles",
-    "frequency_response",
-    "lateral_example",
-    "load_loop",
-    "save_loop",
+    "__version__",
     "AeroftcError",
     "Aircraft",
+    "airliner",
+    "airliner_law",
+    "allocate",
+    "Allocation",
+    "ALLOCATION_METHODS",
+    "BoundaryCurve",
+    "build_report",
+    "ChannelMargins",
+    "characteristic_loci",
+    "CharacteristicLoci",
+    "closed_loop_poles",
+    "Command",
+    "ConstrainedReconfiguration",
+    "ControlLaw",
     "Coverage",
+    "coverage",
     "CoverageEntry",
+    "disk_margins",
     "DiskMargin",
     "DiskMargins",
-    "FlightLaw",
-    "ReconfiguredCase",
-    "ReconfiguredStudy",
-    "airliner_law",
-    "reconfigured_cases",
-    "reconfigured_loop",
-    "disk_margins",
-    "mu_bounds",
-    "worst_case_loop",
     "Failure",
+    "failure_envelope",
     "FailureError",
+    "FlightLaw",
+    "frequency_response",
+    "FrontLaw",
+    "is_stable",
+    "lateral_example",
+    "LimitUse",
+    "load_loop",
+    "load_model",
+    "Loop",
+    "loop_margins",
     "LoopError",
+    "LoopMargins",
+    "MethodDomain",
     "ModelError",
+    "mu_bounds",
+    "output_cut",
+    "OutputCut",
+    "pareto_front",
+    "ParetoFront",
+    "parse_command",
+    "parse_failures",
     "Reconfiguration",
     "ReconfigurationError",
     "ReconfigurationStep",
-    "SimulationError",
-    "WorstCase",
-    "__version__",
-    "airliner",
-    "coverage",
-    "load_model",
-    "parse_failures",
     "reconfigure",
+    "reconfigure_within_limits",
+    "reconfigured_cases",
+    "reconfigured_loop",
+    "ReconfiguredCase",
+    "ReconfiguredStudy",
+    "Report",
+    "return_difference",
+    "ReturnDifference",
+    "save_loop",
     "save_model",
+    "Scenario",
+    "scenarios",
+    "Signal",
+    "simulate",
+    "simulate_many",
+    "SimulationBatch",
+    "SimulationError",
+    "SimulationResult",
+    "stability_region",
+    "StabilityRegion",
+    "StateSpaceData",
     "worst_case_deflection",
+    "worst_case_loop",
+    "WorstCase",
+    "write_report",
 ]

@@ -20,6 +20,7 @@ from rich import box
 from rich.console import Console
 from rich.table import Table
 
+from ._io import write_atomic
 from .errors import AeroftcError
 from .model import Aircraft, airliner, load_model
 from .reconfiguration import reconfigure as _reconfigure
@@ -102,6 +103,25 @@ def print_json(obj: Any) -> None:
     sys.stdout.write(json.dumps(clean_json(obj), default=json_default, allow_nan=False) + "\n")
 
 
+def refuse_existing(force: bool, **paths: Path | None) -> None:
+    """Before any work: stop if an output file exists and ``--force`` was not given.
+
+    Keyword names are the option names with ``_`` for ``-`` (``plot=...`` → ``--plot``).
+    """
+    for opt, path in paths.items():
+        if path is not None and path.exists() and not force:
+            raise fail(f"--{opt.replace('_', '-')} {path}: file exists; pass --force to "
+                       "replace it")
+
+
+def save_figure(fig: Any, path: Path, *, force: bool, dpi: int = 120) -> str:
+    """Save a matplotlib figure atomically (never a half-written or silently replaced file)."""
+    write_atomic(path, lambda tmp: fig.savefig(tmp, dpi=dpi, format=path.suffix.lstrip(".")
+                                               or None),
+                 overwrite=force)
+    return str(path)
+
+
 def fmt(x: float | None, digits: int = 5) -> str:
     """Compact number formatting for tables."""
     if x is None:
@@ -151,7 +171,8 @@ def reconfigure_cmd(
     if json_out:
         print_json({**rec.to_dict(), **_method_json(method, env, law)})
         return
-    table = Table(box=box.SIMPLE_HEAD, title=f"{ac.name}: failed {rec.failure.label()} — rank(B_f) = {rec.rank}, "
+    table = Table(box=box.SIMPLE_HEAD,
+                  title=f"{ac.name}: failed {rec.failure.label()} — rank(B_f) = {rec.rank}, "
                         f"μ_max = {rec.mu_max:.5g}")
     for col in ("ξ", "μ = ‖K‖", "ε = ‖B−B_f H‖", "μ ≤ μ_max", "need/limit", "in limits", "note"):
         table.add_column(col, justify="right" if col != "note" else "left", no_wrap=True)
@@ -172,7 +193,8 @@ def reconfigure_cmd(
     stdout.print(rec.reason, highlight=False)
     if rec.selected is not None:
         sel = rec.selected
-        hf = Table(box=box.SIMPLE_HEAD, title=f"H (ξ = {sel.xi}): row = surface, column k = channel k command",
+        hf = Table(box=box.SIMPLE_HEAD,
+                   title=f"H (ξ = {sel.xi}): row = surface, column k = channel k command",
                    caption="μ = ‖K‖_F (power), ε = ‖B − B_f H‖_F (error), need/lim = worst-case "
                            "deflection over the command envelope / limit")
         hf.add_column("surface")
@@ -325,9 +347,7 @@ def simulate_cmd(
 ) -> None:
     from .simulation import simulate as _simulate
 
-    for path, opt in ((csv_out, "--csv"), (plot, "--plot")):
-        if path is not None and path.exists() and not force:
-            raise fail(f"{opt} {path}: file exists; pass --force to replace it")
+    refuse_existing(force, csv=csv_out, plot=plot)
     if plot is not None and plot.suffix.lower() not in (".png", ".pdf", ".svg"):
         raise fail(f"--plot {plot}: unknown figure type {plot.suffix!r}; expected a file "
                    "name ending in .png, .pdf or .svg")
@@ -343,21 +363,9 @@ def simulate_cmd(
     if csv_out is not None:
         written["csv"] = str(res.to_csv(csv_out, overwrite=force))
     if plot is not None:
-        import os
-        import tempfile
-
         from .plots import plot_simulation
 
-        fig = plot_simulation(res)
-        fd, tmp = tempfile.mkstemp(dir=plot.parent if str(plot.parent) else ".",
-                                   prefix=f".{plot.name}.", suffix=plot.suffix)
-        os.close(fd)
-        try:
-            fig.savefig(tmp, dpi=110)
-            os.replace(tmp, plot)
-        finally:
-            if os.path.exists(tmp):
-                os.unlink(tmp)
+        save_figure(plot_simulation(res), plot, force=force, dpi=110)
         written["plot"] = str(plot)
     if json_out:
         d = res.to_dict(series=False)
@@ -538,9 +546,7 @@ def coverage_cmd(
 
     from .coverage import coverage
 
-    for opt, path in (("--csv", csv_out), ("--plot", plot)):
-        if path is not None and path.exists() and not force:
-            raise fail(f"{opt} {path}: file exists; pass --force to replace it")
+    refuse_existing(force, csv=csv_out, plot=plot)
     if value not in ("worst_ratio", "mu", "eps"):
         raise fail(f"--value {value!r}; expected worst_ratio, mu or eps")
     ac = load_aircraft(model)
@@ -566,13 +572,12 @@ def coverage_cmd(
                            eps_max_rel=eps_max_rel, law=law, progress=step)
     written: dict[str, str] = {}
     if csv_out is not None:
-        cov.to_csv(csv_out)
+        cov.to_csv(csv_out, overwrite=force)
         written["csv"] = str(csv_out)
     if plot is not None:
         from .plots import plot_coverage
 
-        plot_coverage(cov, value=value).savefig(plot, dpi=120)
-        written["plot"] = str(plot)
+        written["plot"] = save_figure(plot_coverage(cov, value=value), plot, force=force)
     if json_out:
         d = cov.to_dict()
         d["written"] = written
@@ -652,8 +657,7 @@ def region_cmd(
     from .loop import lateral_example, load_loop
     from .regions import METHODS, stability_region
 
-    if plot is not None and plot.exists() and not force:
-        raise fail(f"--plot {plot}: file exists; pass --force to replace it")
+    refuse_existing(force, plot=plot)
     r1, r2 = _gain_range(k1, "--k1"), _gain_range(k2, "--k2")
     lp = lateral_example() if loop is None else load_loop(loop)
     chans: list[int | str] = [0, 1]
@@ -671,8 +675,7 @@ def region_cmd(
     if plot is not None:
         from .plots import plot_stability_region
 
-        plot_stability_region(reg).savefig(plot, dpi=120)
-        written["plot"] = str(plot)
+        written["plot"] = save_figure(plot_stability_region(reg), plot, force=force)
     if json_out:
         d = reg.to_dict()
         d["loop"] = lp.name

@@ -32,6 +32,7 @@ from typing import Any
 
 import numpy as np
 
+from ._io import write_atomic
 from .errors import ReconfigurationError
 from .model import Aircraft
 from .reconfiguration import DUPLICATE_RTOL, resolve_envelope, resolve_problem
@@ -301,8 +302,12 @@ class Coverage:
             lines.append(row.rstrip())
         return "\n".join(lines)
 
-    def to_csv(self, path: str | Path | None = None) -> str:
-        """The table as CSV text (written to ``path`` when given); empty cells for None/nan."""
+    def to_csv(self, path: str | Path | None = None, *, overwrite: bool = False) -> str:
+        """The table as CSV text; empty cells for None/nan.
+
+        With ``path`` the text is also written there (atomically; an existing
+        file is kept unless ``overwrite=True``).
+        """
         buf = io.StringIO()
         w = csv.writer(buf, lineterminator="\n")
         w.writerow(CSV_COLUMNS)
@@ -319,7 +324,7 @@ class Coverage:
             w.writerow(cells)
         text = buf.getvalue()
         if path is not None:
-            Path(path).write_text(text, encoding="utf-8")
+            write_atomic(path, text, overwrite=overwrite, error=ReconfigurationError)
         return text
 
     def to_dict(self) -> dict[str, Any]:

@@ -151,8 +151,8 @@ def parse_failures(
         bad = ~np.isfinite(arr) | (arr < 0) | (arr > 1)
         if bad.any():
             k = int(np.argmax(bad))
-            raise FailureError(f"effectiveness of {names[k]!r} is {float(arr[k])}; expected a number "
-                               "in [0, 1] (0 = failed, 1 = healthy)")
+            raise FailureError(f"effectiveness of {names[k]!r} is {float(arr[k])}; expected a "
+                               "number in [0, 1] (0 = failed, 1 = healthy)")
         f = arr.copy()
     elif isinstance(failed, int | np.integer):
         mark([(failed, 0.0)])

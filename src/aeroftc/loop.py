@@ -43,7 +43,6 @@ from __future__ import annotations
 
 import math
 import os
-import tempfile
 import tomllib
 from collections.abc import Sequence
 from importlib import resources
@@ -52,6 +51,7 @@ from typing import Any
 
 import numpy as np
 
+from ._io import write_atomic
 from ._validation import finite_vector, unique_names
 from .errors import LoopError
 from .lti import (
@@ -484,23 +484,18 @@ def load_loop(path: str | os.PathLike[str]) -> Loop:
         raise LoopError(f"{where}: {exc}") from None
 
 
-def save_loop(loop: Loop, path: str | os.PathLike[str], *, source: str = "") -> None:
-    """Write ``loop`` to a TOML loop file (atomically); :func:`load_loop` reads it back."""
+def save_loop(loop: Loop, path: str | os.PathLike[str], *, source: str = "",
+              overwrite: bool = False) -> Path:
+    """Write ``loop`` to a TOML loop file (atomically); :func:`load_loop` reads it back.
+
+    An existing file is kept unless ``overwrite=True``.
+    """
     import tomli_w
 
     data = loop.to_dict()
     if source:
         data["source"] = source
-    path = Path(path)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=path.name, suffix=".tmp")
-    try:
-        with os.fdopen(fd, "wb") as fh:
-            tomli_w.dump(data, fh)
-        os.replace(tmp, path)
-    except BaseException:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-        raise
+    return write_atomic(path, tomli_w.dumps(data), overwrite=overwrite, error=LoopError)
 
 
 # ---------------------------------------------------------------------------

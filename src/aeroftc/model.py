@@ -34,7 +34,6 @@ from __future__ import annotations
 
 import math
 import os
-import tempfile
 import tomllib
 from dataclasses import dataclass, field
 from importlib import resources
@@ -43,6 +42,7 @@ from typing import Any
 
 import numpy as np
 
+from ._io import write_atomic
 from ._validation import finite_matrix, finite_vector, unique_names
 from .errors import ModelError
 
@@ -132,8 +132,8 @@ class Aircraft:
         for k in range(n):
             if not lo[k] < hi[k]:
                 raise ModelError(
-                    f"{w + ': ' if w else ''}limits of surface {surfaces[k]!r}: lower {lo[k]:g} deg "
-                    f"is not below upper {hi[k]:g} deg; expected lower < upper")
+                    f"{w + ': ' if w else ''}limits of surface {surfaces[k]!r}: lower "
+                    f"{lo[k]:g} deg is not below upper {hi[k]:g} deg; expected lower < upper")
             if lo[k] > 0 or hi[k] < 0:
                 raise ModelError(
                     f"{w + ': ' if w else ''}limits of surface {surfaces[k]!r} are "
@@ -369,20 +369,8 @@ def save_model(model: Aircraft, path: str | os.PathLike[str], *, overwrite: bool
     """
     import tomli_w
 
-    p = Path(path)
-    if p.exists() and not overwrite:
-        raise ModelError(f"{p}: file exists; pass overwrite=True to replace it")
-    text = tomli_w.dumps(model.to_dict())
-    fd, tmp = tempfile.mkstemp(dir=p.parent if str(p.parent) else ".", prefix=f".{p.name}.")
-    try:
-        with os.fdopen(fd, "w", encoding="utf-8") as fh:
-            fh.write(text)
-        os.replace(tmp, p)
-    except BaseException:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-        raise
-    return p
+    return write_atomic(path, tomli_w.dumps(model.to_dict()), overwrite=overwrite,
+                        error=ModelError)
 
 
 def airliner() -> Aircraft:

@@ -40,10 +40,10 @@ True
 from __future__ import annotations
 
 import csv
+import io
 import itertools
 import math
 import os
-import tempfile
 from collections import OrderedDict
 from collections.abc import Callable, Iterable, Iterator, Mapping, Sequence
 from dataclasses import dataclass, field
@@ -53,6 +53,7 @@ from typing import Any
 import numpy as np
 import scipy.linalg
 
+from ._io import write_atomic
 from ._validation import finite_matrix, finite_vector
 from .errors import SimulationError
 from .failures import Failure, parse_failures
@@ -766,24 +767,14 @@ class SimulationResult:
         ``pilot_``, ``feedback_``, ``demand_``, ``deflection_`` per surface (deg).
         An existing file is kept unless ``overwrite=True``; the write is atomic.
         """
-        p = Path(path)
-        if p.exists() and not overwrite:
-            raise SimulationError(f"{p}: file exists; pass overwrite=True (CLI: --force) to "
-                                  "replace it")
         cols = self._columns()
         data = np.column_stack([c for _, c in cols])
-        fd, tmp = tempfile.mkstemp(dir=p.parent if str(p.parent) else ".", prefix=f".{p.name}.")
-        try:
-            with os.fdopen(fd, "w", encoding="utf-8", newline="") as fh:
-                w = csv.writer(fh)
-                w.writerow([n for n, _ in cols])
-                for row in data:
-                    w.writerow([repr(float(v)) for v in row])
-            os.replace(tmp, p)
-        except BaseException:
-            if os.path.exists(tmp):
-                os.unlink(tmp)
-            raise
+        buf = io.StringIO()
+        w = csv.writer(buf)
+        w.writerow([n for n, _ in cols])
+        for row in data:
+            w.writerow([repr(float(v)) for v in row])
+        p = write_atomic(path, buf.getvalue(), overwrite=overwrite, error=SimulationError)
         return p
 
 
