@@ -202,9 +202,12 @@ def test_monotone_and_finite(problem) -> None:
     for s in rec.steps:
         assert np.all(np.isfinite(s.H)) and np.all(s.H[failed] == 0)
         assert s.mu == pytest.approx(np.linalg.norm(s.K), rel=1e-9, abs=1e-12)
-    # ξ = 0 is the minimum-norm least-squares solution: equals numpy's pinv
+    # ξ = 0 is the minimum-norm least-squares solution: equals numpy's pinv (same rank rule;
+    # skip matrices with a singular value within 100x of the cut-off, where rounding decides)
     Bf = B.copy()
     Bf[:, failed] = 0
+    sv = np.linalg.svd(Bf, compute_uv=False)
+    assume(not np.any((sv > rec.rank_tol / 100) & (sv < rec.rank_tol * 100)))
     K = np.linalg.pinv(Bf, rcond=None) @ (B - Bf)
     np.testing.assert_allclose(rec.steps[0].K, K, atol=1e-7 * (1 + np.abs(K).max()))
 
