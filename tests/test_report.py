@@ -226,11 +226,16 @@ def check_front(data: dict[str, Any]) -> int:
 
 def check_coverage(data: dict[str, Any]) -> int:
     ac = aeroftc.airliner()
-    cov = aeroftc.coverage(ac, 2)
+    cov = aeroftc.coverage(ac, 2, eps_max_rel=0.25)
     n = assert_same(data, cov.to_dict())
     # independently of the batched code: every set through reconfigure() one at a time
     for entry in data["sets"]:
-        rec = aeroftc.reconfigure(ac, entry["failed"])
+        f = aeroftc.parse_failures(entry["failed"], ac.surfaces).effectiveness
+        dB = np.linalg.norm(ac.B - ac.B * f)
+        rec = aeroftc.reconfigure(ac, entry["failed"], eps_max=0.25 * dB)
+        assert entry["compensable"] == rec.compensable
+        if rec.selected is None:
+            continue
         assert entry["selected_xi"] == rec.selected.xi
         assert entry["mu"] == pytest.approx(rec.selected.mu, rel=1e-9, abs=1e-12)
         assert entry["eps"] == pytest.approx(rec.selected.eps, rel=1e-9, abs=1e-12)

@@ -635,7 +635,7 @@ def _coverage_section(inp: DemoInput) -> Section:
     from . import plots
     from .coverage import coverage
 
-    cov = coverage(inp.aircraft, COVERAGE_MAX_FAILURES)
+    cov = coverage(inp.aircraft, COVERAGE_MAX_FAILURES, eps_max_rel=COVERAGE_EPS_MAX_REL)
     summ = cov.summary()
     rows = []
     for k in range(1, cov.max_failures + 1):
@@ -654,7 +654,12 @@ def _coverage_section(inp: DemoInput) -> Section:
         intro=("Paper 1 treats one failure. Here every set of up to "
                f"{cov.max_failures} failed surfaces is reconfigured the same way (the family of "
                "eq. 28, the first law with μ ≤ μ_max = ‖B‖_F) and the selected law's exact "
-               "worst-case deflection over every command inside the limits is checked."),
+               "worst-case deflection over every command inside the limits is checked. Paper 1's "
+               "power rule alone calls almost every failure compensable, because the law that "
+               "does nothing (μ ≈ 0) always passes it; here a law must also recover at least "
+               f"{1 - COVERAGE_EPS_MAX_REL:.0%} of the lost effectiveness, "
+               f"ε ≤ {COVERAGE_EPS_MAX_REL:g}·‖ΔB‖_F (coverage(..., "
+               f"eps_max_rel={COVERAGE_EPS_MAX_REL:g}))."),
         tables=(ReportTable("summary", "Failure sets by number of failed surfaces.",
                             ("failed surfaces", "sets", "compensable", "inside limits"),
                             tuple(rows)),
@@ -1077,6 +1082,8 @@ REGION_N = 41
 SIMULATION_T_FINAL = 20.0
 SIMULATION_DT = 0.02
 COVERAGE_MAX_FAILURES = 2
+#: Admissible error of the coverage section, as a fraction of each set's own ‖ΔB‖_F.
+COVERAGE_EPS_MAX_REL = 0.25
 CONSTRAINED_ENVELOPES = (1.0, 0.5, 0.25)
 
 
