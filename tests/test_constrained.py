@@ -230,10 +230,11 @@ def test_bad_input_messages() -> None:
     B = np.eye(2)
     with pytest.raises(ReconfigurationError, match="needs surface limits"):
         reconfigure_within_limits(B, [0])
-    with pytest.raises(ReconfigurationError, match="exclude 0"):
+    with pytest.raises(ReconfigurationError, match="excludes 0"):
         reconfigure_within_limits(B, [0], limits=([-1, 1], [1, 2]), envelope=([-1, -1], [1, 1]))
-    with pytest.raises(ReconfigurationError, match="no admissible law"):
-        # surface 1 must stay in [1, 2] while its channel spans [1, 3]: no linear law can
+    with pytest.raises(ReconfigurationError, match="excludes 0"):
+        # surface 1 must stay in [1, 2] while its channel spans [1, 3]: refused up front (with
+        # limits that contain 0, H = 0 is always feasible, so the QP is never infeasible)
         reconfigure_within_limits(B, [0], limits=([-1, 1], [1, 2]), envelope=([-1, 1], [1, 3]))
     with pytest.raises(ReconfigurationError, match="unbounded"):
         reconfigure_within_limits(B, [0], limits=([-1, -np.inf], [1, np.inf]))

@@ -17,6 +17,8 @@ S = ("a", "b", "c", "d")
     (3, [1, 1, 1, 0]),
     ({"c": 0.25, "a": 0}, [0, 1, 0.25, 1]),
     (np.array([1.0, 0.5, 1.0, 0.0]), [1, 0.5, 1, 0]),
+    ([1.0, 1, 0.0, 1], [1, 1, 0, 1]),                  # any float: an effectiveness vector
+    (np.array([3, 1]), [1, 0, 1, 0]),                  # an integer array: indices
     (None, [1, 1, 1, 1]),
     ([], [1, 1, 1, 1]),
 ])
@@ -46,6 +48,8 @@ def test_label_and_lost() -> None:
     (np.zeros(4), r"every surface has failed"),
     (",", r"names no surface"),
     (True, r"boolean"),
+    ({"a": "half"}, r"effectiveness of 'a' is 'half'"),
+    ([1, 1, 0, 1], r"named twice.*give floats"),
     (object(), r"cannot read"),
 ])
 def test_bad_specs(spec: object, pattern: str) -> None:

@@ -144,6 +144,13 @@ def test_eps_max_makes_not_compensable() -> None:
     assert rec.selected.xi == 2
 
 
+def test_numpy_scalar_envelope() -> None:
+    a = reconfigure(airliner(), "stabilizer", envelope=np.float32(0.5))
+    b = reconfigure(airliner(), "stabilizer", envelope=0.5)
+    np.testing.assert_array_equal(a.selected.worst_case.max_deg, b.selected.worst_case.max_deg)
+    assert reconfigure(airliner(), "stabilizer", envelope=np.int64(1)).selected.xi == 3
+
+
 def test_bare_B_and_limits() -> None:
     B = airliner().B
     rec = reconfigure(B, [2])
@@ -163,6 +170,8 @@ def test_bare_B_and_limits() -> None:
     ((np.eye(2), [0]), {"rank_tol": float("nan")}, ReconfigurationError, "rank_tol"),
     ((np.eye(2), [0]), {"limits": ([1.0, 1.0], [0.0, 2.0])}, ReconfigurationError, "not below"),
     ((np.eye(2), [0]), {"limits": [1.0]}, ReconfigurationError, "pair"),
+    ((np.eye(2), [0]), {"limits": ([5.0, -1.0], [20.0, 1.0])}, ReconfigurationError,
+     "excludes 0"),
 ])
 def test_bad_input(args, kw, exc, pattern) -> None:
     with pytest.raises(exc, match=pattern):

@@ -561,3 +561,13 @@ def test_plots() -> None:
     healthy = aeroftc.simulate(AC, "stabilizer:step:-5@1", t_final=3.0)
     fig2 = plot_simulation_comparison([healthy, res])
     assert len([ax for ax in fig2.axes if ax.get_visible()]) == 6
+
+
+def test_any_law_object_with_H_is_accepted() -> None:
+    # the front's and the constrained optimum's laws go straight into simulate
+    ac = aeroftc.airliner()
+    law = aeroftc.pareto_front(ac, "stabilizer").at_power(2.0)
+    cmd = aeroftc.parse_command("stabilizer:step:-2@1")
+    a = aeroftc.simulate(ac, cmd, failed="stabilizer", H=law, t_final=2.0)
+    b = aeroftc.simulate(ac, cmd, failed="stabilizer", H=np.asarray(law.H), t_final=2.0)
+    np.testing.assert_array_equal(a.states, b.states)

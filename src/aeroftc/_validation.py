@@ -110,3 +110,39 @@ def unique_names(
                         f"{seen[n]} and {k}; names must be unique")
         seen[n] = k
     return out
+
+
+def check_limits(
+    lower: np.ndarray,
+    upper: np.ndarray,
+    names: Sequence[str],
+    *,
+    error: type[AeroftcError],
+    where: str = "",
+) -> None:
+    """Surface limits: ``lower < upper`` and ``lower <= 0 <= upper`` (deflections about trim)."""
+    prefix = f"{where}: " if where else ""
+    for k, name in enumerate(names):
+        lo, hi = float(lower[k]), float(upper[k])
+        if not lo < hi:
+            raise error(f"{prefix}limits of surface {name!r}: lower {lo:g} deg is not below "
+                        f"upper {hi:g} deg; expected lower < upper")
+        if lo > 0 or hi < 0:
+            raise error(f"{prefix}limits of surface {name!r} are [{lo:g}, {hi:g}] deg, which "
+                        "excludes 0 (trim); deflections are increments about trim, so the "
+                        "range must contain 0")
+
+
+def nonnegative(value: object, name: str, *, error: type[AeroftcError],
+                allow_inf: bool = True) -> float | None:
+    """``None`` stays None; otherwise ``value`` as a float >= 0 (inf allowed unless told)."""
+    if value is None:
+        return None
+    try:
+        v = float(value)  # type: ignore[arg-type]
+    except (TypeError, ValueError):
+        raise error(f"{name} is {value!r}; expected a number >= 0") from None
+    if np.isnan(v) or v < 0 or (not allow_inf and np.isinf(v)):
+        raise error(f"{name} is {value!r}; expected a {'finite ' if not allow_inf else ''}"
+                    "number >= 0")
+    return v

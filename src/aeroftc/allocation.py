@@ -193,10 +193,8 @@ def allocate(
                                    f"{', '.join(ALLOCATION_METHODS)}")
     Bm = finite_matrix(B, "B", error=ReconfigurationError)
     m, n = Bm.shape
-    varr = np.asarray(v, dtype=float) if not isinstance(v, np.ndarray) else v.astype(float)
-    single = varr.ndim == 1
-    V = finite_matrix(varr[None, :] if single else varr, "v", error=ReconfigurationError,
-                      shape=(None, m))
+    single = np.ndim(v) == 1
+    V = finite_matrix([v] if single else v, "v", error=ReconfigurationError, shape=(None, m))
     lo = finite_vector(lower, "lower", error=ReconfigurationError, size=n)
     hi = finite_vector(upper, "upper", error=ReconfigurationError, size=n)
     if np.any(lo > hi):

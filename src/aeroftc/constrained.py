@@ -260,8 +260,12 @@ def _solve_qp(P: np.ndarray, q: np.ndarray, G: np.ndarray, h: np.ndarray, lb: np
         if info is not None and hasattr(info, "iterations"):
             iters = int(info.iterations)
         if sol.found and sol.x is not None and np.all(np.isfinite(sol.x)):
-            if accept(sol.x) or last:
+            if accept(sol.x):
                 return sol.x, chosen, iters, "optimal"
+            if last:  # rows are scaled back inside the limits afterwards: not the optimum
+                return sol.x, chosen, iters, ("near-optimal: the back-end's answer was outside "
+                                              "the limits by more than its tolerance and was "
+                                              "scaled back inside")
             tried.append(f"{chosen}: outside the limits by more than its tolerance")
         elif not kw:
             tried.append(f"{chosen}: no solution" + (f" ({notes})" if notes else ""))
@@ -349,13 +353,7 @@ def reconfigure_within_limits(
     lo, hi = lims
     live = ~failure.lost
     live_idx = np.flatnonzero(live)
-    zero_in = (lo <= 0) & (hi >= 0)
-    if np.any(live & ~zero_in) and np.all(clo <= 0) and np.all(chi >= 0):
-        k = int(np.argmax(live & ~zero_in))
-        raise ReconfigurationError(
-            f"infeasible: the limits of surface {surfaces[k]!r} are [{lo[k]:g}, {hi[k]:g}] and "
-            "exclude 0, but the envelope contains the zero command and a linear law u_p = H u "
-            "sends it to 0; shift that surface's limits to contain its trim position 0")
+    # (limits that exclude 0 are refused by resolve_problem: a linear law sends u = 0 to 0)
     Bf = B * failure.effectiveness
     M = W[:, None] * Bf[:, live_idx]                      # m × a
     a = live_idx.size

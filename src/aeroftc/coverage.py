@@ -33,9 +33,16 @@ from typing import Any
 import numpy as np
 
 from ._io import write_atomic
+from ._validation import nonnegative
 from .errors import ReconfigurationError
 from .model import Aircraft
-from .reconfiguration import DUPLICATE_RTOL, resolve_envelope, resolve_problem
+from .reconfiguration import (
+    DUPLICATE_RTOL,
+    box_extremes,
+    limit_use,
+    resolve_envelope,
+    resolve_problem,
+)
 
 __all__ = ["Coverage", "CoverageEntry", "coverage"]
 
@@ -378,34 +385,12 @@ def _batched_worst_case(H: np.ndarray, env: tuple[np.ndarray, np.ndarray],
                         ) -> tuple[np.ndarray, np.ndarray]:
     """Worst-case ratio and within-limits flag of stacked laws ``H (..., n, n_cmd)``.
 
-    The same arithmetic as :func:`aeroftc.worst_case_deflection`, with the
-    within-limits test kept per law instead of over the whole stack.
+    The arithmetic of :func:`aeroftc.worst_case_deflection` (``box_extremes``,
+    ``limit_use``), reduced per law instead of building one object per law.
     """
-    clo, chi = env
-    lo, hi = lims
-    if np.all(np.isfinite(clo)) and np.all(np.isfinite(chi)):
-        # max_u (H u)_i = Σ_j max(H_ij lo_j, H_ij hi_j) = H⁺ hi + H⁻ lo (a box's vertex)
-        Hp, Hm = np.maximum(H, 0.0), np.minimum(H, 0.0)
-        dmax = Hp @ chi + Hm @ clo
-        dmin = Hp @ clo + Hm @ chi
-    else:
-        with np.errstate(invalid="ignore"):
-            a = np.where(H == 0, 0.0, H * clo)
-            b = np.where(H == 0, 0.0, H * chi)
-        dmax = np.maximum(a, b).sum(axis=-1)
-        dmin = np.minimum(a, b).sum(axis=-1)
-    tol_hi = rtol * np.where(np.isfinite(hi) & (hi != 0), np.abs(hi), 1.0) + 1e-9
-    tol_lo = rtol * np.where(np.isfinite(lo) & (lo != 0), np.abs(lo), 1.0) + 1e-9
-    with np.errstate(divide="ignore", invalid="ignore"):
-        r_hi = np.where(~np.isfinite(hi), 0.0,
-                        np.where(hi > 0, np.maximum(dmax, 0.0) / np.where(hi > 0, hi, 1.0),
-                                 np.where(dmax > tol_hi, np.inf, 0.0)))
-        r_lo = np.where(~np.isfinite(lo), 0.0,
-                        np.where(lo < 0, np.maximum(-dmin, 0.0) / np.where(lo < 0, -lo, 1.0),
-                                 np.where(dmin < -tol_lo, np.inf, 0.0)))
-    ratio = np.maximum(r_hi, r_lo).max(axis=-1)
-    inside = ((dmax <= hi + tol_hi) & (dmin >= lo - tol_lo)).all(axis=-1)
-    return ratio, inside
+    dmax, dmin = box_extremes(H, env)
+    ratio, _, inside = limit_use(dmax, dmin, lims, rtol=rtol)
+    return ratio.max(axis=-1), inside.all(axis=-1)
 
 
 def coverage(
@@ -469,18 +454,9 @@ def coverage(
         raise ReconfigurationError(f"max_failures is {max_failures!r}; expected an integer in "
                                    f"1..{n} (the number of surfaces)")
     kmax = int(max_failures)
-    if rank_tol is not None:
-        rank_tol = float(rank_tol)
-        if not rank_tol >= 0:
-            raise ReconfigurationError(f"rank_tol is {rank_tol!r}; expected a number >= 0")
+    rank_tol = nonnegative(rank_tol, "rank_tol", error=ReconfigurationError)
     for nm, v in (("mu_max", mu_max), ("eps_max", eps_max), ("eps_max_rel", eps_max_rel)):
-        if v is not None:
-            try:
-                fv = float(v)
-            except (TypeError, ValueError):
-                raise ReconfigurationError(f"{nm} is {v!r}; expected a number") from None
-            if np.isnan(fv) or fv < 0:
-                raise ReconfigurationError(f"{nm} is {v!r}; expected a number >= 0")
+        nonnegative(v, nm, error=ReconfigurationError)
     mu_lim = float(np.linalg.norm(B)) if mu_max is None else float(mu_max)
     eps_lim = np.inf if eps_max is None else float(eps_max)
     env = resolve_envelope(envelope, surfaces, lims)

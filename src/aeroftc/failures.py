@@ -13,6 +13,7 @@ from __future__ import annotations
 
 from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass
+from numbers import Integral, Real
 
 import numpy as np
 
@@ -117,10 +118,17 @@ def parse_failures(
         for item, value in items:
             k = index_of(item)
             if k in seen:
+                hint = (" (for an effectiveness vector give floats, e.g. [1.0, 0.0, ...])"
+                        if not isinstance(item, str) else "")
                 raise FailureError(f"surface {names[k]!r} is named twice in the failure list "
-                                   f"({seen[k]!r} and {item!r}); name each failed surface once")
+                                   f"({seen[k]!r} and {item!r}); name each failed surface "
+                                   f"once{hint}")
             seen[k] = item
-            v = float(value)
+            try:
+                v = float(value)  # type: ignore[arg-type]
+            except (TypeError, ValueError):
+                raise FailureError(f"effectiveness of {names[k]!r} is {value!r}; expected a "
+                                   "number in [0, 1] (0 = failed, 1 = healthy)") from None
             if not np.isfinite(v) or not 0.0 <= v <= 1.0:
                 raise FailureError(f"effectiveness of {names[k]!r} is {value!r}; expected a number "
                                    "in [0, 1] (0 = failed, 1 = healthy)")
@@ -142,8 +150,9 @@ def parse_failures(
     elif isinstance(failed, Mapping):
         mark(failed.items())
     elif isinstance(failed, np.ndarray) and failed.dtype.kind == "f" or (
-            isinstance(failed, Sequence) and len(failed) == n and len(failed) > 0
-            and all(isinstance(v, float) for v in failed)):
+            isinstance(failed, Sequence) and not isinstance(failed, str) and len(failed) == n
+            and all(isinstance(v, Real) and not isinstance(v, bool) for v in failed)
+            and any(not isinstance(v, Integral) for v in failed)):
         arr = np.asarray(failed, dtype=float)
         if arr.shape != (n,):
             raise FailureError(f"effectiveness vector has shape {arr.shape}; expected ({n},), one "

@@ -32,13 +32,15 @@ from collections.abc import Sequence
 from dataclasses import dataclass, field
 
 import numpy as np
-from scipy.optimize import brentq
 
+from ._validation import nonnegative
 from .errors import ReconfigurationError
 from .failures import Failure
 from .model import Aircraft
 from .reconfiguration import (
     WorstCase,
+    numerical_rank,
+    rank_zero_error,
     resolve_envelope,
     resolve_problem,
     worst_case_deflection,
@@ -165,6 +167,8 @@ class ParetoFront:
             return float(np.exp(lo))
         if g(hi) >= 0:
             return float(np.exp(hi))
+        from scipy.optimize import brentq  # lazily: scipy.optimize costs 0.3 s at import
+
         t = brentq(g, lo, hi, xtol=1e-15, rtol=4 * np.finfo(float).eps, maxiter=200)
         return float(np.exp(t))
 
@@ -219,12 +223,9 @@ class ParetoFront:
 
 
 def _check_power(mu: object) -> float:
-    try:
-        v = float(mu)  # type: ignore[arg-type]
-    except (TypeError, ValueError):
-        raise ReconfigurationError(f"power mu is {mu!r}; expected a number >= 0") from None
-    if not np.isfinite(v) and v != np.inf or v < 0:
-        raise ReconfigurationError(f"power mu is {mu!r}; expected a number >= 0")
+    v = nonnegative(mu, "power mu", error=ReconfigurationError)
+    if v is None:
+        raise ReconfigurationError("power mu is None; expected a number >= 0")
     return v
 
 
@@ -275,22 +276,9 @@ def pareto_front(
     Bf = B * failure.effectiveness
     dB = B - Bf
     U, s, Vt = np.linalg.svd(Bf, full_matrices=True)
-    smax = float(s[0]) if s.size else 0.0
-    if rank_tol is None:
-        tol = max(m, n) * np.finfo(float).eps * smax
-    else:
-        try:
-            tol = float(rank_tol)
-        except (TypeError, ValueError):
-            raise ReconfigurationError(f"rank_tol is {rank_tol!r}; expected a number >= 0") \
-                from None
-        if not tol >= 0:
-            raise ReconfigurationError(f"rank_tol is {rank_tol!r}; expected a number >= 0")
-    r = int(np.sum(s > tol))
+    tol, r = numerical_rank(s, (m, n), rank_tol)
     if r == 0:
-        raise ReconfigurationError(
-            f"the healthy surfaces have no effectiveness: B_f has rank 0 (largest singular value "
-            f"{smax:.3g} <= rank_tol {tol:.3g}); no law can redistribute the failed channels")
+        raise rank_zero_error(float(s[0]) if s.size else 0.0, tol)
     C = U[:, :r].T @ dB
     cn = np.linalg.norm(C, axis=1)
     floor = float(np.linalg.norm(U[:, r:].T @ dB))

@@ -43,7 +43,7 @@ from typing import Any
 import numpy as np
 
 from ._io import write_atomic
-from ._validation import finite_matrix, finite_vector, unique_names
+from ._validation import check_limits, finite_matrix, finite_vector, unique_names
 from .errors import ModelError
 
 __all__ = ["Aircraft", "airliner", "load_model", "save_model"]
@@ -129,16 +129,7 @@ class Aircraft:
             self.lower_deg, "lower_deg", error=ModelError, size=n, where=w, allow_inf=True)
         hi = np.full(n, np.inf) if self.upper_deg is None else finite_vector(
             self.upper_deg, "upper_deg", error=ModelError, size=n, where=w, allow_inf=True)
-        for k in range(n):
-            if not lo[k] < hi[k]:
-                raise ModelError(
-                    f"{w + ': ' if w else ''}limits of surface {surfaces[k]!r}: lower "
-                    f"{lo[k]:g} deg is not below upper {hi[k]:g} deg; expected lower < upper")
-            if lo[k] > 0 or hi[k] < 0:
-                raise ModelError(
-                    f"{w + ': ' if w else ''}limits of surface {surfaces[k]!r} are "
-                    f"[{lo[k]:g}, {hi[k]:g}] deg, which excludes 0 (trim); deflections are "
-                    "increments about trim, so the range must contain 0")
+        check_limits(lo, hi, surfaces, error=ModelError, where=w)
         rate = None
         if self.rate_limits_deg_s is not None:
             rate = finite_vector(self.rate_limits_deg_s, "rate_limits_deg_s", error=ModelError,

@@ -26,11 +26,12 @@ from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
+from numbers import Real
 from typing import Any
 
 import numpy as np
 
-from ._validation import finite_matrix, finite_vector
+from ._validation import check_limits, finite_matrix, finite_vector, nonnegative
 from .errors import ReconfigurationError
 from .failures import Failure, parse_failures
 from .model import Aircraft
@@ -121,29 +122,41 @@ def worst_case_deflection(
     return worst_case_many(H[None], envelope, limits, rtol=rtol)[0]
 
 
-def worst_case_many(
-    H: np.ndarray,
-    envelope: tuple[np.ndarray, np.ndarray],
+def box_extremes(
+    H: np.ndarray, envelope: tuple[np.ndarray, np.ndarray]
+) -> tuple[np.ndarray, np.ndarray]:
+    """Largest and smallest ``(H u)_i`` over the box ``lower <= u <= upper``.
+
+    ``H`` may be a stack (..., n, n_cmd).  A linear map reaches its extremes over
+    a box at a vertex: ``max = H⁺ upper + H⁻ lower`` (``H⁺``, ``H⁻`` the positive
+    and negative parts); an unbounded channel with ``H_ij = 0`` counts 0.
+    """
+    clo, chi = (np.asarray(v, dtype=float) for v in envelope)
+    if np.all(np.isfinite(clo)) and np.all(np.isfinite(chi)):
+        Hp, Hm = np.maximum(H, 0.0), np.minimum(H, 0.0)
+        return Hp @ chi + Hm @ clo, Hp @ clo + Hm @ chi
+    with np.errstate(invalid="ignore"):
+        a = np.where(H == 0, 0.0, H * clo)
+        b = np.where(H == 0, 0.0, H * chi)
+    return np.maximum(a, b).sum(axis=-1), np.minimum(a, b).sum(axis=-1)
+
+
+def limit_use(
+    dmax: np.ndarray,
+    dmin: np.ndarray,
     limits: tuple[np.ndarray, np.ndarray],
     *,
     rtol: float = 1e-9,
-) -> list[WorstCase]:
-    """:func:`worst_case_deflection` for a stack ``H`` of shape (S, n, n_cmd), vectorised."""
-    H = np.asarray(H, dtype=float)
-    clo, chi = (np.asarray(v, dtype=float) for v in envelope)
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Needed / available travel of demands ``dmin..dmax`` against ``limits``.
+
+    Returns ``(ratio, excess_deg, inside)`` elementwise: ``ratio`` is
+    ``max(dmax/upper, dmin/lower)`` on the sides where the limit is finite and
+    non-zero, ``inf`` where a demand passes a limit of 0 (spoilers 0..55 asked
+    for a negative deflection), 0 on unlimited sides; ``inside`` allows ``rtol``
+    of the travel (1e-9 deg at a limit of 0).  Limits must contain 0.
+    """
     lo, hi = (np.asarray(v, dtype=float) for v in limits)
-    Hp, Hm = np.maximum(H, 0.0), np.minimum(H, 0.0)
-    if np.all(np.isfinite(clo)) and np.all(np.isfinite(chi)):
-        dmax = Hp @ chi + Hm @ clo
-        dmin = Hp @ clo + Hm @ chi
-    else:  # unbounded channels: 0 * inf must count as 0 where H_ij = 0
-        with np.errstate(invalid="ignore"):
-            a = np.where(H == 0, 0.0, H * clo)
-            b = np.where(H == 0, 0.0, H * chi)
-        dmax = np.maximum(a, b).sum(axis=-1)
-        dmin = np.minimum(a, b).sum(axis=-1)
-    argmax = np.where(H > 0, chi, clo)
-    argmin = np.where(H > 0, clo, chi)
     fin_hi, fin_lo = np.isfinite(hi), np.isfinite(lo)
     tol_hi = rtol * np.where(fin_hi & (hi != 0), np.abs(hi), 1.0) + 1e-9
     tol_lo = rtol * np.where(fin_lo & (lo != 0), np.abs(lo), 1.0) + 1e-9
@@ -155,9 +168,26 @@ def worst_case_many(
         r_hi = np.where(fin_hi, r_hi, 0.0)
         r_lo = np.where(fin_lo, r_lo, 0.0)
         excess = np.maximum(np.maximum(dmax - hi, lo - dmin), 0.0)
-    ratio = np.maximum(r_hi, r_lo)
     excess = np.where(np.isnan(excess), 0.0, excess)
-    inside = np.all((dmax <= hi + tol_hi) & (dmin >= lo - tol_lo), axis=-1)
+    inside = (dmax <= hi + tol_hi) & (dmin >= lo - tol_lo)
+    return np.maximum(r_hi, r_lo), excess, inside
+
+
+def worst_case_many(
+    H: np.ndarray,
+    envelope: tuple[np.ndarray, np.ndarray],
+    limits: tuple[np.ndarray, np.ndarray],
+    *,
+    rtol: float = 1e-9,
+) -> list[WorstCase]:
+    """:func:`worst_case_deflection` for a stack ``H`` of shape (S, n, n_cmd), vectorised."""
+    H = np.asarray(H, dtype=float)
+    clo, chi = (np.asarray(v, dtype=float) for v in envelope)
+    dmax, dmin = box_extremes(H, (clo, chi))
+    ratio, excess, ok = limit_use(dmax, dmin, limits, rtol=rtol)
+    inside = np.all(ok, axis=-1)
+    argmax = np.where(H > 0, chi, clo)
+    argmin = np.where(H > 0, clo, chi)
     return [WorstCase(max_deg=dmax[k], min_deg=dmin[k], ratio=ratio[k], excess_deg=excess[k],
                       within_limits=bool(inside[k]), argmax_command=argmax[k],
                       argmin_command=argmin[k]) for k in range(H.shape[0])]
@@ -347,10 +377,7 @@ def resolve_problem(
                            allow_inf=True)
         hi = finite_vector(hi_raw, "upper limits", error=ReconfigurationError, size=n,
                            allow_inf=True)
-        if np.any(lo >= hi):
-            k = int(np.argmax(lo >= hi))
-            raise ReconfigurationError(f"limits of surface {surfaces[k]!r}: lower {lo[k]:g} is not "
-                                       f"below upper {hi[k]:g}; expected lower < upper")
+        check_limits(lo, hi, surfaces, error=ReconfigurationError)
         lims = (lo, hi)
     failure = parse_failures(failed, surfaces)
     return name, surfaces, B, failure, lims
@@ -371,7 +398,7 @@ def resolve_envelope(
     """
     n = len(surfaces)
     base = None if limits is None else (limits[0].copy(), limits[1].copy())
-    if envelope is None or isinstance(envelope, int | float) and not isinstance(envelope, bool):
+    if envelope is None or isinstance(envelope, Real) and not isinstance(envelope, bool):
         s = 1.0 if envelope is None else float(envelope)
         if not np.isfinite(s) or s <= 0:
             raise ReconfigurationError(f"envelope fraction is {envelope!r}; expected a number > 0 "
@@ -412,16 +439,25 @@ def resolve_envelope(
     return lo, hi
 
 
-def _positive_or_none(value: float | None, name: str) -> float | None:
-    if value is None:
-        return None
-    try:
-        v = float(value)
-    except (TypeError, ValueError):
-        raise ReconfigurationError(f"{name} is {value!r}; expected a number") from None
-    if np.isnan(v) or v < 0:
-        raise ReconfigurationError(f"{name} is {value!r}; expected a number >= 0")
-    return v
+def numerical_rank(s: np.ndarray, shape: tuple[int, int],
+                   rank_tol: object = None) -> tuple[float, int]:
+    """``(tol, rank)`` of a matrix with singular values ``s`` (descending).
+
+    Default ``tol = max(m, n) · eps · σ_max`` (numpy's ``matrix_rank`` rule); the
+    rank counts singular values strictly above ``tol``.
+    """
+    smax = float(s[0]) if s.size else 0.0
+    tol = nonnegative(rank_tol, "rank_tol", error=ReconfigurationError)
+    if tol is None:
+        tol = max(shape) * np.finfo(float).eps * smax
+    return tol, int(np.sum(s > tol))
+
+
+def rank_zero_error(smax: float, tol: float) -> ReconfigurationError:
+    """The error of a failure set whose healthy surfaces have no effectiveness."""
+    return ReconfigurationError(
+        f"the healthy surfaces have no effectiveness: B_f has rank 0 (largest singular value "
+        f"{smax:.3g} <= rank_tol {tol:.3g}); no law can redistribute the failed channels")
 
 
 def reconfigure(
@@ -475,18 +511,13 @@ def reconfigure(
     Bf = B * f
     dB = B - Bf
     U, s, Vt = np.linalg.svd(Bf, full_matrices=True)
-    smax = float(s[0]) if s.size else 0.0
-    if rank_tol is None:
-        tol = max(m, n) * np.finfo(float).eps * smax
-    else:
-        tol = _positive_or_none(rank_tol, "rank_tol")  # type: ignore[assignment]
-    r = int(np.sum(s > tol))
+    tol, r = numerical_rank(s, (m, n), rank_tol)
     if r == 0:
-        raise ReconfigurationError(
-            f"the healthy surfaces have no effectiveness: B_f has rank 0 (largest singular value "
-            f"{smax:.3g} <= rank_tol {tol:.3g}); no law can redistribute the failed channels")
-    mu_lim = float(np.linalg.norm(B)) if mu_max is None else _positive_or_none(mu_max, "mu_max")
-    eps_lim = np.inf if eps_max is None else _positive_or_none(eps_max, "eps_max")
+        raise rank_zero_error(float(s[0]) if s.size else 0.0, tol)
+    mu_given = nonnegative(mu_max, "mu_max", error=ReconfigurationError)
+    eps_given = nonnegative(eps_max, "eps_max", error=ReconfigurationError)
+    mu_lim = float(np.linalg.norm(B)) if mu_given is None else mu_given
+    eps_lim = np.inf if eps_given is None else eps_given
     env = resolve_envelope(envelope, surfaces, lims)
 
     C = U[:, :r].T @ dB                       # rows c_i = u_iᵀ ΔB   (eq. 10)

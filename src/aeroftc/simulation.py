@@ -58,6 +58,7 @@ from ._validation import finite_matrix, finite_vector
 from .errors import SimulationError
 from .failures import Failure, parse_failures
 from .model import Aircraft
+from .reconfiguration import limit_use
 
 __all__ = [
     "Signal",
@@ -919,13 +920,14 @@ def resolve_law(model: Aircraft, failed: object, law: object) -> np.ndarray:
     ``"none"``/None: ``I`` (the failed aircraft without reconfiguration);
     ``"pinv"``: paper 1's pseudo-inverse law (eq. 17, ``ξ = 0``); ``"selected"``:
     the first admissible law of :func:`aeroftc.reconfigure`; ``"xi=N"``: step ``N``
-    (aeroftc numbering, see docs/papers.md); an ``(n, n)`` array or a
-    ReconfigurationStep: used as given.
+    (aeroftc numbering, see docs/papers.md); an ``(n, n)`` array or any law
+    object with an ``H`` attribute (ReconfigurationStep, FrontLaw,
+    ConstrainedReconfiguration): used as given.
     """
     n = model.n_surfaces
     if law is None or isinstance(law, str) and law.strip().lower() == "none":
         return np.eye(n)
-    if hasattr(law, "H") and hasattr(law, "xi"):
+    if hasattr(law, "H"):  # a ReconfigurationStep, FrontLaw, ConstrainedReconfiguration, ...
         law = law.H  # type: ignore[attr-defined]
     if not isinstance(law, str):
         return finite_matrix(law, "H", error=SimulationError, shape=(n, n))
@@ -1302,17 +1304,14 @@ def _allocate(case: _Case, u: np.ndarray, n: int) -> np.ndarray:
 
 def _limit_use(time: np.ndarray, demand: np.ndarray, rate_hit: np.ndarray, lo: np.ndarray,
                hi: np.ndarray, surfaces: Sequence[str], dt: float) -> tuple[LimitUse, ...]:
-    fin_h, fin_l = np.isfinite(hi), np.isfinite(lo)
-    tol_h = 1e-9 * np.maximum(1.0, np.where(fin_h, np.abs(hi), 1.0))
-    tol_l = 1e-9 * np.maximum(1.0, np.where(fin_l, np.abs(lo), 1.0))
-    over, under = demand > hi + tol_h, demand < lo - tol_l          # (N, n)
+    lims = (lo, hi)
+    zeros = np.zeros_like(demand)
+    over = ~limit_use(demand, zeros, lims)[2]                        # (N, n)
+    under = ~limit_use(zeros, demand, lims)[2]
     dmax, dmin = demand.max(axis=0), demand.min(axis=0)
     # needed / available travel on the side demanded (inf past a limit of 0, 0 if unlimited)
-    with np.errstate(divide="ignore", invalid="ignore"):
-        rh = np.where(fin_h & (hi > 0), np.maximum(dmax, 0.0) / np.where(hi > 0, hi, 1.0),
-                      np.where(fin_h & (dmax > hi + tol_h), np.inf, 0.0))
-        rl = np.where(fin_l & (lo < 0), np.maximum(-dmin, 0.0) / np.where(lo < 0, -lo, 1.0),
-                      np.where(fin_l & (dmin < lo - tol_l), np.inf, 0.0))
+    rh = limit_use(dmax, np.zeros_like(dmax), lims)[0]
+    rl = limit_use(np.zeros_like(dmin), dmin, lims)[0]
     peak_ratio = np.maximum(rh, rl)
     peak_demand = np.where(rh >= rl, dmax, dmin)
     # sample k holds over [t_k, t_k + dt); the last sample (t_final) closes the run
