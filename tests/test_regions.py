@@ -354,3 +354,25 @@ def test_not_a_loop() -> None:
         aeroftc.stability_region(np.eye(2))
     with pytest.raises(ValueError):                    # LoopError is a ValueError
         aeroftc.stability_region(aeroftc.Loop(control.tf([1.0], [1.0, 1.0]), 1.0))
+
+
+@pytest.mark.parametrize("case", ["continuous", "discrete"])
+def test_undamped_open_loop_mode_gives_the_pole_mask(case: str) -> None:
+    # regression (review): open-loop poles at ±2j (or e^{±0.5j}); det(I + L) is infinite there
+    # and the D-decomposition alone merged two regions.  The mask must equal the poles'.
+    A = np.array([[0.0, 2.0, 0.0], [-2.0, 0.0, 0.0], [0.0, 0.0, -1.0]])
+    B = np.array([[1.0, 0.0], [0.0, 1.0], [1.0, 1.0]])
+    C = np.array([[1.0, 0.0, 0.0], [0.0, 0.0, 1.0]])
+    if case == "continuous":
+        plant = control.ss(A, B, C, 0)
+    else:
+        c, s_ = np.cos(0.5), np.sin(0.5)
+        Ad = np.array([[c, s_, 0.0], [-s_, c, 0.0], [0.0, 0.0, 0.5]])
+        plant = control.ss(Ad, 0.1 * B, C, 0, 0.1)
+    lp = aeroftc.Loop(plant, np.array([[1.0, 0.2], [0.0, 1.0]]))
+    r = aeroftc.stability_region(lp, k1=(-2, 3), k2=(-2, 3), n=31)
+    assert r.note
+    by_poles = np.array([[aeroftc.is_stable(lp.with_gains([a, b])) for b in r.k2] for a in r.k1])
+    far = ~r.near_boundary()
+    assert far.sum() > 0.5 * far.size
+    np.testing.assert_array_equal(r.stable[far], by_poles[far])

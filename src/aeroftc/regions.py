@@ -193,6 +193,9 @@ class StabilityRegion:
     boundary_points : ndarray, shape (P, 2)
         Every boundary point found, ``(k1, k2)`` (curve samples at most half
         a cell apart, and the exact crossings of every grid line).
+    note : str
+        Empty, or why the mask was computed otherwise (an undamped open-loop
+        mode: closed-loop poles at every grid point).
     """
 
     k1: np.ndarray
@@ -210,6 +213,7 @@ class StabilityRegion:
     seconds: float = 0.0
     unresolved: int = 0
     boundary_points: np.ndarray = field(default_factory=lambda: np.zeros((0, 2)), repr=False)
+    note: str = ""
 
     @property
     def n_regions(self) -> int:
@@ -257,6 +261,7 @@ class StabilityRegion:
             "discrete": self.discrete,
             "seconds": self.seconds,
             "n_omega": int(self.omega.size),
+            "note": self.note,
             "boundary": [c.to_dict() for c in self.boundary],
             "methods": {name: {"stable": d.stable.astype(int).tolist(),
                                "disagreements_beyond_one_cell": self.disagreement(name),
@@ -1009,6 +1014,20 @@ def stability_region(
         gains = _full_gains(view, ch, g1[reps[test, 0]], g2[reps[test, 1]])
         region_stable[test] = _spectral_abscissa(view, gains) < 0
     stable = region_stable[labels]
+    note = ""
+    if _pole_counts(view)[2]:
+        # An undamped open-loop mode (poles on the boundary other than s = 0 / z = 1): det(I + L)
+        # is infinite at that frequency and the D-decomposition can miss the boundary curve
+        # through it, merging two regions.  Use the closed-loop poles at every node instead,
+        # and add the mask's own edges to the boundary points.
+        gains = _full_gains(view, ch, K1.ravel(), K2.ravel())
+        stable = (_spectral_abscissa(view, gains) < 0).reshape(n1, n2)
+        ei, ej = np.nonzero(stable[1:] != stable[:-1])
+        fi, fj = np.nonzero(stable[:, 1:] != stable[:, :-1])
+        pts.append(np.column_stack([np.r_[ei + 0.5, fi], np.r_[ej, fj + 0.5]]))
+        note = ("the open loop has undamped poles on the stability boundary away from s = 0 "
+                "(z = 1); the mask comes from the closed-loop poles at every grid point, not "
+                "from the D-decomposition")
     seconds = time.perf_counter() - t0
     allpts = np.concatenate(pts) if pts else np.zeros((0, 2))
     allpts = allpts[np.all(np.isfinite(allpts), axis=1)]
@@ -1019,7 +1038,7 @@ def stability_region(
         region_points=np.column_stack([g1[reps[:, 0]], g2[reps[:, 1]]]),
         region_stable=region_stable, omega=sw.omega, methods={},
         discrete=view.dt is not None, seconds=seconds, unresolved=unresolved,
-        boundary_points=allpts * np.array([h1, h2]) + np.array([lo1, lo2]))
+        boundary_points=allpts * np.array([h1, h2]) + np.array([lo1, lo2]), note=note)
     mgrid = _method_grid(view, sw) if methods else None
     for mname in methods:
         for dom in _run_method(mname, view, ch, g1, g2, mgrid):

@@ -783,7 +783,9 @@ def _lateral_section(inp: DemoInput) -> Section:
          f"locus {names[cl.deciding] if cl.deciding < len(names) else cl.deciding} decides; "
          f"a common gain × {cl.deciding_gain:.4g} puts it through −1"),
         ("cut at the plant outputs, P K (W^y = W D)", oc.stable,
-         f"{oc.extra_zeros} extra zero eigenvalues (|λ| ≤ {oc.extra_max:.1e}); same verdict"),
+         f"{oc.extra_zeros} extra zero eigenvalues (|λ| ≤ {oc.extra_max:.1e}); "
+         + ("same verdict as the input cut" if oc.stable == by_poles else
+            "a DIFFERENT verdict from the poles")),
     ]
     mrows = tuple((c.name, c.gain_margin, c.lower_gain_margin, c.phase_margin,
                    c.delay_margin, c.stability_margin) for c in lm)
@@ -838,8 +840,9 @@ def _lateral_section(inp: DemoInput) -> Section:
     notes = [
         "Paper 2 prints no plant numbers or gains: the plant is paper 1's lateral block and the "
         "gains, actuator lags and delay are ours (aeroftc.lateral_example); its claim is that "
-        "every method gives the same boundary — here every method gives the same verdict"
-        + ("." if agree else ": NOT — see report.json."),
+        "every method gives the same boundary — "
+        + ("here every method gives the same verdict." if agree else
+           "here the methods do NOT all agree: see report.json."),
         f"One loop at a time the smallest gain margin is ×{gm_min:.4g}; the characteristic loci "
         f"put a common gain on both channels: ×{cl.deciding_gain:.4g}. Single-loop margins "
         "answer a different question than the multi-loop boundary in the gain plane (paper 2's "
