@@ -56,10 +56,10 @@ from ._validation import finite_vector, unique_names
 from .errors import LoopError
 from .lti import (
     StateSpaceData,
+    _omega,
     as_state_space,
     block_diagonal,
     evaluate,
-    frequency_response,
     pade_delay,
     sample_delay,
     series,
@@ -323,25 +323,21 @@ class Loop:
         Exact delays (no Padé).  Discrete loops: ``z = e^{jωT₀}`` with the
         exactly sampled plant.
         """
-        w = np.asarray(omega, dtype=float).reshape(-1)
-        Pw = frequency_response(self._plant_eff, w)  # (p, m, N)
-        Kw = frequency_response(self._controller, w)  # (m, p, N)
-        L = np.einsum("ipN,pjN->ijN", Kw, Pw)
-        return L * self._channel_factor(w)[:, None, :]
+        return self.transfer_at(1j * _omega(omega), cut="input")
 
     def output_frequency_response(self, omega: object) -> np.ndarray:
         """``P(jω) diag(k e^{−jωτ}) K(jω)``, shape (p, p, N) (output / state cut)."""
-        w = np.asarray(omega, dtype=float).reshape(-1)
-        Pw = frequency_response(self._plant_eff, w)
-        Kw = frequency_response(self._controller, w) * self._channel_factor(w)[:, None, :]
-        return np.einsum("imN,mjN->ijN", Pw, Kw)
+        return self.transfer_at(1j * _omega(omega), cut="output")
 
     def transfer_at(self, s: object, *, cut: str = "input") -> np.ndarray:
         """The loop transfer matrix at complex s-plane points (Nyquist contours).
 
         ``cut="input"``: ``L(s)`` (m, m, N); ``cut="output"``: ``P(s) diag(k e^{−sτ}) K(s)``
-        (p, p, N).  A discrete loop is evaluated at ``z = e^{s T₀}``.
+        (p, p, N).  A discrete loop is evaluated at ``z = e^{s T₀}``; its delays are
+        inside the sampled plant, so the channel factor is the gains alone.
         """
+        if cut not in ("input", "output"):
+            raise LoopError(f"cut {cut!r}: expected 'input' or 'output'")
         x = np.asarray(s, dtype=complex).reshape(-1)
         if self._dt is None:
             pts = x
@@ -353,15 +349,7 @@ class Loop:
         Kw = evaluate(self._controller, pts)
         if cut == "input":
             return np.einsum("ipN,pjN->ijN", Kw, Pw) * fac[:, None, :]
-        if cut == "output":
-            return np.einsum("imN,mjN->ijN", Pw, Kw * fac[:, None, :])
-        raise LoopError(f"cut {cut!r}: expected 'input' or 'output'")
-
-    def _channel_factor(self, w: np.ndarray) -> np.ndarray:
-        """(m, N) factors k_i e^{−jωτ_i} (discrete: delays are inside the sampled plant)."""
-        if self._dt is None:
-            return self._gains[:, None] * np.exp(-1j * np.outer(self._delay, w))
-        return np.broadcast_to(self._gains[:, None], (self.n_channels, w.size)).astype(complex)
+        return np.einsum("imN,mjN->ijN", Pw, Kw * fac[:, None, :])
 
     # -- state space --------------------------------------------------------
     def open_loop_poles(self) -> np.ndarray:
