@@ -33,7 +33,7 @@ series / parallel / diagonal connections.
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -471,25 +471,49 @@ def evaluate(sys: object, x: object, *, method: str = "schur") -> np.ndarray:
     return out
 
 
-_SCHUR_CACHE: dict[int, tuple[object, tuple[np.ndarray, ...]]] = {}
+_FORM_CACHE: dict[tuple[str, int], tuple[tuple[object, ...], tuple[np.ndarray, ...]]] = {}
+
+
+def _cached_form(kind: str, ss: StateSpaceData,
+                 compute: Callable[[StateSpaceData], tuple[np.ndarray, ...]]
+                 ) -> tuple[np.ndarray, ...]:
+    """``compute(ss)`` once per (immutable) system.
+
+    Keyed by ``id(ss)``; a hit also needs the very same A, B and C arrays (held by
+    the cache, so their ids cannot be reused), so a new system at a recycled
+    address is never served another system's factorisation.
+    """
+    key = (kind, id(ss))
+    hit = _FORM_CACHE.get(key)
+    if hit is not None and all(a is b for a, b in zip(hit[0], (ss.A, ss.B, ss.C), strict=True)):
+        return hit[1]
+    res = compute(ss)
+    if len(_FORM_CACHE) > 128:
+        _FORM_CACHE.clear()
+    _FORM_CACHE[key] = ((ss.A, ss.B, ss.C), res)
+    return res
+
+
+def _balance(A: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Exact diagonal similarity scaling by powers of 2 (LAPACK gebal, no permutation).
+
+    Badly scaled A (Padé companion blocks, mixed units) would otherwise spread
+    rounding errors of size eps‖A‖ into its small entries.  Returns ``(A_b, sca)``
+    with ``A_b = S⁻¹ A S``, ``S = diag(sca)``.
+    """
+    _, (sca, _) = scipy.linalg.matrix_balance(A, permute=False, separate=True)
+    return A * sca[None, :] / sca[:, None], sca
+
+
+def _schur_form(ss: StateSpaceData) -> tuple[np.ndarray, ...]:
+    Ab, sca = _balance(ss.A)
+    T, Z = scipy.linalg.schur(Ab, output="real")  # LAPACK dgees: T quasi-upper-triangular
+    return T, Z.T @ (ss.B / sca[:, None]), (ss.C * sca[None, :]) @ Z
 
 
 def _schur_cached(ss: StateSpaceData) -> tuple[np.ndarray, ...]:
     """Balanced real Schur form ``A = S Z T Zᵀ S⁻¹`` and the transformed B, C."""
-    key = id(ss)
-    hit = _SCHUR_CACHE.get(key)
-    if hit is not None and hit[0] is ss.A:
-        return hit[1]
-    _, (sca, _) = scipy.linalg.matrix_balance(ss.A, permute=False, separate=True)
-    Ab = ss.A * sca[None, :] / sca[:, None]
-    T, Z = scipy.linalg.schur(Ab, output="real")  # LAPACK dgees: T quasi-upper-triangular
-    Bt = Z.T @ (ss.B / sca[:, None])
-    Ct = (ss.C * sca[None, :]) @ Z
-    res = (T, Bt, Ct)
-    if len(_SCHUR_CACHE) > 64:
-        _SCHUR_CACHE.clear()
-    _SCHUR_CACHE[key] = (ss.A, res)
-    return res
+    return _cached_form("schur", ss, _schur_form)
 
 
 def _rmul(M: np.ndarray, X: np.ndarray) -> np.ndarray:
@@ -575,26 +599,15 @@ def _schur_response(ss: StateSpaceData, s: np.ndarray) -> np.ndarray:
     return out.transpose(1, 0, 2) if dual else out
 
 
-_HESS_CACHE: dict[int, tuple[object, tuple[np.ndarray, np.ndarray, np.ndarray]]] = {}
-
-
-def _hessenberg_cached(ss: StateSpaceData) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Balancing scale ``sca`` and ``H, Q`` of the balanced A, once per (immutable) system."""
-    key = id(ss)
-    hit = _HESS_CACHE.get(key)
-    if hit is not None and hit[0] is ss.A:
-        return hit[1]
-    # exact diagonal similarity scaling by powers of 2 first (LAPACK gebal without
-    # permutation): badly scaled A (Padé companion blocks, mixed units) would otherwise
-    # spread rounding errors of size eps‖A‖ into its small entries
-    _, (sca, _) = scipy.linalg.matrix_balance(ss.A, permute=False, separate=True)
-    Ab = ss.A * sca[None, :] / sca[:, None]
+def _hessenberg_form(ss: StateSpaceData) -> tuple[np.ndarray, ...]:
+    Ab, sca = _balance(ss.A)
     H, Q = scipy.linalg.hessenberg(Ab, calc_q=True)
-    res = (H, Q, sca)
-    if len(_HESS_CACHE) > 64:
-        _HESS_CACHE.clear()
-    _HESS_CACHE[key] = (ss.A, res)
-    return res
+    return H, Q, sca
+
+
+def _hessenberg_cached(ss: StateSpaceData) -> tuple[np.ndarray, ...]:
+    """Balancing scale ``sca`` and ``H, Q`` of the balanced A, once per (immutable) system."""
+    return _cached_form("hessenberg", ss, _hessenberg_form)
 
 
 # ---------------------------------------------------------------------------
@@ -671,8 +684,8 @@ def pade_delay(tau: float, order: int) -> StateSpaceData:
     num_x = np.array([c[k] * (-1.0) ** k for k in range(order + 1)][::-1])
     a, b, cc, d = _siso_tf_to_ss(num_x, den_x, "Padé approximant")
     # balance the companion form (its coefficients span ~ (2n)!/n!): exact power-of-2 scaling
-    _, (sca, _) = scipy.linalg.matrix_balance(a, permute=False, separate=True)
-    a, b, cc = a * sca[None, :] / sca[:, None], b / sca[:, None], cc * sca[None, :]
+    a, sca = _balance(a)
+    b, cc = b / sca[:, None], cc * sca[None, :]
     return StateSpaceData(a / tau, b / tau, cc, d)
 
 
