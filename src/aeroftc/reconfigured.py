@@ -27,7 +27,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import Any
 
 import numpy as np
@@ -440,8 +440,14 @@ def reconfigured_cases(
     for label, st in steps:
         cases.append((label, st.xi, st.H, st.mu, st.eps, rec.failure))
     out = []
+    done: dict[int, ReconfiguredCase] = {}      # a law of the family is analysed once
     for label, xi, H, mu, eps, fl in cases:
+        if xi is not None and xi in done:
+            out.append(replace(done[xi], label=label))
+            continue
         loop = reconfigured_loop(model, law, H, failed=fl)
         out.append(_analyse(label, xi, H, mu, eps, loop, margins, loop_margins, region))
+        if xi is not None:
+            done[xi] = out[-1]
     return ReconfiguredStudy(model=model.name, failed=rec.failed, law=law.name,
                              reconfiguration=rec, cases=tuple(out))

@@ -38,6 +38,7 @@ from __future__ import annotations
 import base64
 import csv
 import datetime as _dt
+import functools
 import html
 import io
 import json
@@ -222,6 +223,18 @@ class DemoInput:
     builtin: bool = True
     default_loop: bool = False
 
+    @functools.cached_property
+    def reconfiguration(self) -> Reconfiguration:
+        """``reconfigure(aircraft, failed)``, computed once for every section that shows it."""
+        return reconfigure(self.aircraft, self.failed)
+
+    @functools.cached_property
+    def loop_margins(self) -> Any:
+        """``loop_margins(loop)`` (paper 2's loop at a time), computed once."""
+        from .methods import loop_margins
+
+        return loop_margins(self.loop)  # type: ignore[arg-type]
+
     @property
     def paper1_case(self) -> bool:
         """The aircraft and failure of paper 1's example (the stabilizer failure)."""
@@ -338,7 +351,7 @@ def _model_section(inp: DemoInput) -> Section:
 def _reconfiguration_section(inp: DemoInput) -> Section:
     from . import plots
 
-    rec: Reconfiguration = reconfigure(inp.aircraft, inp.failed)
+    rec: Reconfiguration = inp.reconfiguration
     paper = inp.paper1_case
     steps = rec.steps
     sel = rec.selected
@@ -684,7 +697,7 @@ def _front_section(inp: DemoInput) -> Section:
     from .reconfiguration import worst_case_deflection
 
     ac = inp.aircraft
-    rec = reconfigure(ac, inp.failed)
+    rec = inp.reconfiguration
     front = pareto_front(ac, inp.failed)
     frows, fdata = [], []
     for s in rec.distinct_steps():
@@ -767,7 +780,7 @@ def _lateral_section(inp: DemoInput) -> Section:
     abscissa = float(np.max(np.abs(poles))) if disc else float(np.max(poles.real))
     by_poles = methods.is_stable(loop, "poles")  # type: ignore[arg-type]
     rd = methods.return_difference(loop)  # type: ignore[arg-type]
-    lm = methods.loop_margins(loop)  # type: ignore[arg-type]
+    lm = inp.loop_margins
     cl = methods.characteristic_loci(loop)  # type: ignore[arg-type]
     oc = methods.output_cut(loop)  # type: ignore[arg-type]
     crit = "largest |z|" if disc else "largest Re s"
@@ -882,7 +895,7 @@ def _region_section(inp: DemoInput) -> Section:
     from .regions import stability_region
 
     loop = inp.loop
-    k1, k2 = (REGION_K1, REGION_K2) if inp.default_loop else _region_ranges(loop)
+    k1, k2 = (REGION_K1, REGION_K2) if inp.default_loop else _region_ranges(inp.loop_margins)
     reg = stability_region(loop, k1=k1, k2=k2, n=REGION_N)
     names = reg.channel_names
     rows: list[tuple[Cell, ...]] = [("exact D-decomposition", "—", reg.seconds,
@@ -935,12 +948,9 @@ def _region_section(inp: DemoInput) -> Section:
                f"(1, 1): {'stable' if nominal else 'unstable'}."))
 
 
-def _region_ranges(loop: Any) -> tuple[tuple[float, float], tuple[float, float]]:
+def _region_ranges(lm: Any) -> tuple[tuple[float, float], tuple[float, float]]:
     """Gain ranges for a user's loop: 0 to 1.5 × each of the first two channels' gain margin
-    (one loop at a time), at least 0…3 — so the boundary is in the picture."""
-    from .methods import loop_margins
-
-    lm = loop_margins(loop)
+    (one loop at a time, ``lm``), at least 0…3 — so the boundary is in the picture."""
     out = []
     for c in lm.channels[:2]:
         gm = c.gain_margin
