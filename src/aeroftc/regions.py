@@ -64,7 +64,7 @@ from __future__ import annotations
 import itertools
 import math
 import time
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -1121,6 +1121,36 @@ def _gain_matrix(view: _LoopView, ch: tuple[int, int], G1: np.ndarray,
     return kf
 
 
+def _counted_domain(
+    method: str,
+    count: Callable[[slice], tuple[np.ndarray, np.ndarray]],
+    step: int,
+    shape: tuple[int, int],
+    g1: np.ndarray,
+    g2: np.ndarray,
+    P: int,
+    r0: int,
+    t0: float,
+    note: str,
+) -> list[MethodDomain]:
+    """A method's mask from a Nyquist count per grid node, in chunks of ``step`` nodes.
+
+    ``count(slice)`` returns (encirclements, boundary-pole count q) of those nodes;
+    stable where ``Z = P − turns + q/2`` is 0 and ``q`` equals the open loop's ``r0``.
+    """
+    total = shape[0] * shape[1]
+    Z = np.empty(total)
+    Q = np.empty(total)
+    for lo in range(0, total, step):
+        turns, q = count(slice(lo, lo + step))
+        Z[lo:lo + step] = P - turns + q / 2
+        Q[lo:lo + step] = q
+    stable = ((np.rint(Z) == 0) & (Q == r0)).reshape(shape)
+    x, y = _edge_points(stable, g1, g2)
+    return [MethodDomain(method, stable, x, y, np.full(x.size, np.nan),
+                         time.perf_counter() - t0, note)]
+
+
 def _run_method(name: str, view: _LoopView, ch: tuple[int, int], g1: np.ndarray,
                 g2: np.ndarray, mgrid: Any) -> list[MethodDomain]:
     t0 = time.perf_counter()
@@ -1146,41 +1176,31 @@ def _run_method(name: str, view: _LoopView, ch: tuple[int, int], g1: np.ndarray,
 
     if name == "return_difference":
         a, b, c, d = coef
-        Z = np.empty(n1 * n2)
-        Q = np.empty(n1 * n2)
         k1f, k2f = K1.ravel(), K2.ravel()
-        step = _nyquist_chunks(n1 * n2, omega.size)
-        for lo in range(0, n1 * n2, step):
-            x = k1f[lo:lo + step, None]
-            y = k2f[lo:lo + step, None]
-            F = a + b * x + c * y + d * x * y
-            turns, q = _winding(F, omega)
-            Z[lo:lo + step] = P - turns + q / 2
-            Q[lo:lo + step] = q
-        stable = ((np.rint(Z) == 0) & (Q == r0)).reshape(n1, n2)
-        x, y = _edge_points(stable, g1, g2)
-        return [MethodDomain("return_difference", stable, x, y, np.full(x.size, np.nan),
-                             time.perf_counter() - t0,
-                             "generalised Nyquist: Z = P − Δarg det(I + diag(k)L(jω))/π + q/2 "
-                             f"on {omega.size} frequencies (paper 2, eq. 6)" + caveat)]
+
+        def count_det(sl: slice) -> tuple[np.ndarray, np.ndarray]:
+            x, y = k1f[sl, None], k2f[sl, None]
+            return _winding(a + b * x + c * y + d * x * y, omega)
+
+        return _counted_domain(
+            "return_difference", count_det, _nyquist_chunks(n1 * n2, omega.size),
+            (n1, n2), g1, g2, P, r0, t0,
+            "generalised Nyquist: Z = P − Δarg det(I + diag(k)L(jω))/π + q/2 "
+            f"on {omega.size} frequencies (paper 2, eq. 6)" + caveat)
 
     if name == "characteristic_loci":
-        Z = np.empty(n1 * n2)
-        Q = np.empty(n1 * n2)
         kf = _gain_matrix(view, ch, K1, K2).reshape(n1 * n2, view.m)
         Lt = np.moveaxis(Lw, 2, 0)                                 # (N, m, m)
-        step = max(1, _nyquist_chunks(n1 * n2, omega.size) // max(1, view.m))
-        for lo in range(0, n1 * n2, step):
-            kk = kf[lo:lo + step]                                   # (p, m)
-            turns, q = _loci_turns(kk, Lt, omega)
-            Z[lo:lo + step] = P - turns + q / 2
-            Q[lo:lo + step] = q
-        stable = ((np.rint(Z) == 0) & (Q == r0)).reshape(n1, n2)
-        x, y = _edge_points(stable, g1, g2)
-        return [MethodDomain("characteristic_loci", stable, x, y, np.full(x.size, np.nan),
-                             time.perf_counter() - t0,
-                             "Nyquist count of the eigenvalue loci λᵢ(diag(k)L(jω)) round −1, "
-                             "tracked in frequency (paper 2, eq. 13)" + caveat)]
+
+        def count_loci(sl: slice) -> tuple[np.ndarray, np.ndarray]:
+            return _loci_turns(kf[sl], Lt, omega)
+
+        return _counted_domain(
+            "characteristic_loci", count_loci,
+            max(1, _nyquist_chunks(n1 * n2, omega.size) // max(1, view.m)),
+            (n1, n2), g1, g2, P, r0, t0,
+            "Nyquist count of the eigenvalue loci λᵢ(diag(k)L(jω)) round −1, "
+            "tracked in frequency (paper 2, eq. 13)" + caveat)
 
     if name == "loop_at_a_time":
         out = []
