@@ -42,6 +42,7 @@ series / parallel / diagonal connections.
 from __future__ import annotations
 
 import math
+import sys
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
@@ -277,10 +278,10 @@ def as_state_space(obj: object, *, dt: float | None = None, name: str = "system"
     >>> as_state_space(2.0).D
     array([[2.]])
     """
-    try:
-        import control
-    except ImportError:  # pragma: no cover - control is a dependency
-        control = None
+    # A caller who passes a python-control object has imported python-control
+    # already; aeroftc's own systems and arrays never need it (importing it
+    # costs about 0.3 s).
+    control = sys.modules.get("control")
     if isinstance(obj, StateSpaceData):
         out = obj
     elif control is not None and isinstance(obj, control.StateSpace):
