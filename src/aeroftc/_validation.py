@@ -220,19 +220,21 @@ def unique_names(
     if isinstance(names, bytes | dict) or not isinstance(names, Iterable):
         raise type_error(error)(f"{prefix}{what} is {describe(names)}; expected a list of "
                                 f"{count} names (strings)")
-    out = tuple(names)
-    if len(out) != count:
-        raise error(f"{prefix}{what} has {len(out)} names; expected {count}")
-    for k, n in enumerate(out):
+    given = tuple(names)
+    if len(given) != count:
+        raise error(f"{prefix}{what} has {len(given)} names; expected {count}")
+    out: list[str] = []
+    for k, n in enumerate(given):
         if not isinstance(n, str) or not n.strip():
             raise error(f"{prefix}{what}[{k}] is {n!r}; expected a non-empty string")
+        out.append(n)
     seen: dict[str, int] = {}
     for k, n in enumerate(out):
         if n in seen:
             raise error(f"{prefix}{what} has the duplicate name {n!r} at positions "
                         f"{seen[n]} and {k}; names must be unique")
         seen[n] = k
-    return out
+    return tuple(out)
 
 
 def check_limits(

@@ -35,12 +35,14 @@ from __future__ import annotations
 import math
 import os
 import tomllib
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 from importlib import resources
 from pathlib import Path
 from typing import Any
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from ._io import write_atomic
 from ._validation import (
@@ -64,7 +66,7 @@ def _frozen(a: np.ndarray) -> np.ndarray:
     return a
 
 
-@dataclass(frozen=True, eq=False)
+@dataclass(frozen=True, eq=False, init=False)
 class Aircraft:
     """A linear aircraft model with named states and control surfaces.
 
@@ -98,74 +100,96 @@ class Aircraft:
     (-12.0, 5.0)
     """
 
+    # The fields hold the validated, filled-in values (``__init__`` converts and
+    # checks the arguments and fills the defaults), so none of them is ``None``
+    # except the two optional actuator descriptions.
     A: np.ndarray
     B: np.ndarray
-    C: np.ndarray | None = None
-    D: np.ndarray | None = None
-    states: tuple[str, ...] | None = None
-    surfaces: tuple[str, ...] | None = None
-    outputs: tuple[str, ...] | None = None
-    lower_deg: np.ndarray | None = None
-    upper_deg: np.ndarray | None = None
-    rate_limits_deg_s: np.ndarray | None = None
-    time_constants_s: np.ndarray | None = None
-    name: str = "aircraft"
-    source: str = ""
-    _where: str = field(default="", repr=False, compare=False)
+    C: np.ndarray
+    D: np.ndarray
+    states: tuple[str, ...]
+    surfaces: tuple[str, ...]
+    outputs: tuple[str, ...]
+    lower_deg: np.ndarray
+    upper_deg: np.ndarray
+    rate_limits_deg_s: np.ndarray | None
+    time_constants_s: np.ndarray | None
+    name: str
+    source: str
+    _where: str = field(repr=False, compare=False)
 
-    def __post_init__(self) -> None:
-        w = self._where
-        A = finite_matrix(self.A, "A", error=ModelError, where=w)
-        m = A.shape[0]
-        if A.shape != (m, m):
-            raise ModelError(f"{w + ': ' if w else ''}A must be square; got shape {A.shape}")
-        B = finite_matrix(self.B, "B", error=ModelError, shape=(m, None), where=w)
-        n = B.shape[1]
+    def __init__(
+        self,
+        A: ArrayLike,
+        B: ArrayLike,
+        C: ArrayLike | None = None,
+        D: ArrayLike | None = None,
+        states: Sequence[str] | None = None,
+        surfaces: Sequence[str] | None = None,
+        outputs: Sequence[str] | None = None,
+        lower_deg: ArrayLike | None = None,
+        upper_deg: ArrayLike | None = None,
+        rate_limits_deg_s: ArrayLike | None = None,
+        time_constants_s: ArrayLike | None = None,
+        name: str = "aircraft",
+        source: str = "",
+        _where: str = "",
+    ) -> None:
+        object.__setattr__(self, "name", name)
+        object.__setattr__(self, "source", source)
+        object.__setattr__(self, "_where", _where)
+        w = _where
+        a_mat = finite_matrix(A, "A", error=ModelError, where=w)
+        m = a_mat.shape[0]
+        if a_mat.shape != (m, m):
+            raise ModelError(f"{w + ': ' if w else ''}A must be square; got shape {a_mat.shape}")
+        b_mat = finite_matrix(B, "B", error=ModelError, shape=(m, None), where=w)
+        n = b_mat.shape[1]
         if n == 0:
             raise ModelError(f"{w + ': ' if w else ''}B has no columns; expected one per surface")
-        C = np.eye(m) if self.C is None else finite_matrix(
-            self.C, "C", error=ModelError, shape=(None, m), where=w)
-        p = C.shape[0]
-        D = np.zeros((p, n)) if self.D is None else finite_matrix(
-            self.D, "D", error=ModelError, shape=(p, n), where=w)
-        states = unique_names(self.states, m, "states", "x", error=ModelError, where=w)
-        surfaces = unique_names(self.surfaces, n, "surfaces", "u", error=ModelError, where=w)
-        if self.outputs is None and self.C is None:
-            outputs = states
+        c_mat = np.eye(m) if C is None else finite_matrix(
+            C, "C", error=ModelError, shape=(None, m), where=w)
+        p = c_mat.shape[0]
+        d_mat = np.zeros((p, n)) if D is None else finite_matrix(
+            D, "D", error=ModelError, shape=(p, n), where=w)
+        state_names = unique_names(states, m, "states", "x", error=ModelError, where=w)
+        surface_names = unique_names(surfaces, n, "surfaces", "u", error=ModelError, where=w)
+        if outputs is None and C is None:
+            output_names = state_names
         else:
-            outputs = unique_names(self.outputs, p, "outputs", "y", error=ModelError, where=w)
-        lo = np.full(n, -np.inf) if self.lower_deg is None else finite_vector(
-            self.lower_deg, "lower_deg", error=ModelError, size=n, where=w, allow_inf=True)
-        hi = np.full(n, np.inf) if self.upper_deg is None else finite_vector(
-            self.upper_deg, "upper_deg", error=ModelError, size=n, where=w, allow_inf=True)
-        check_limits(lo, hi, surfaces, error=ModelError, where=w)
+            output_names = unique_names(outputs, p, "outputs", "y", error=ModelError, where=w)
+        lo = np.full(n, -np.inf) if lower_deg is None else finite_vector(
+            lower_deg, "lower_deg", error=ModelError, size=n, where=w, allow_inf=True)
+        hi = np.full(n, np.inf) if upper_deg is None else finite_vector(
+            upper_deg, "upper_deg", error=ModelError, size=n, where=w, allow_inf=True)
+        check_limits(lo, hi, surface_names, error=ModelError, where=w)
         rate = None
-        if self.rate_limits_deg_s is not None:
-            rate = finite_vector(self.rate_limits_deg_s, "rate_limits_deg_s", error=ModelError,
+        if rate_limits_deg_s is not None:
+            rate = finite_vector(rate_limits_deg_s, "rate_limits_deg_s", error=ModelError,
                                  size=n, where=w, allow_inf=True)
             if (rate <= 0).any():
                 k = int(np.argmax(rate <= 0))
                 raise ModelError(f"{w + ': ' if w else ''}rate limit of surface "
-                                 f"{surfaces[k]!r} is {rate[k]:g} deg/s; expected > 0 "
+                                 f"{surface_names[k]!r} is {rate[k]:g} deg/s; expected > 0 "
                                  "(use inf for no rate limit)")
         tau = None
-        if self.time_constants_s is not None:
-            tau = finite_vector(self.time_constants_s, "time_constants_s", error=ModelError,
+        if time_constants_s is not None:
+            tau = finite_vector(time_constants_s, "time_constants_s", error=ModelError,
                                 size=n, where=w)
             if (tau < 0).any():
                 k = int(np.argmax(tau < 0))
                 raise ModelError(f"{w + ': ' if w else ''}actuator time constant of surface "
-                                 f"{surfaces[k]!r} is {tau[k]:g} s; expected >= 0")
-        for attr, val in (("A", A), ("B", B), ("C", C), ("D", D), ("lower_deg", lo),
-                          ("upper_deg", hi)):
+                                 f"{surface_names[k]!r} is {tau[k]:g} s; expected >= 0")
+        for attr, val in (("A", a_mat), ("B", b_mat), ("C", c_mat), ("D", d_mat),
+                          ("lower_deg", lo), ("upper_deg", hi)):
             object.__setattr__(self, attr, _frozen(val))
         object.__setattr__(self, "rate_limits_deg_s", None if rate is None else _frozen(rate))
         object.__setattr__(self, "time_constants_s", None if tau is None else _frozen(tau))
-        object.__setattr__(self, "states", states)
-        object.__setattr__(self, "surfaces", surfaces)
-        object.__setattr__(self, "outputs", outputs)
-        if not isinstance(self.name, str):
-            raise ModelError(f"{w + ': ' if w else ''}name must be a string; got {self.name!r}")
+        object.__setattr__(self, "states", state_names)
+        object.__setattr__(self, "surfaces", surface_names)
+        object.__setattr__(self, "outputs", output_names)
+        if not isinstance(name, str):
+            raise ModelError(f"{w + ': ' if w else ''}name must be a string; got {name!r}")
 
     # -- sizes and look-ups -------------------------------------------------
     @property
@@ -181,33 +205,33 @@ class Aircraft:
     @property
     def n_outputs(self) -> int:
         """Number of outputs (rows of C)."""
-        return int(self.C.shape[0])  # type: ignore[union-attr]
+        return int(self.C.shape[0])
 
     def surface_index(self, name: str) -> int:
         """Index of surface ``name``; :class:`ModelError` listing the known names otherwise."""
         try:
-            return self.surfaces.index(name)  # type: ignore[union-attr]
+            return self.surfaces.index(name)
         except ValueError:
             raise ModelError(f"unknown surface {name!r} in model {self.name!r}; known surfaces: "
-                             f"{', '.join(self.surfaces)}") from None  # type: ignore[arg-type]
+                             f"{', '.join(self.surfaces)}") from None
 
     def state_index(self, name: str) -> int:
         """Index of state ``name``; :class:`ModelError` listing the known names otherwise."""
         try:
-            return self.states.index(name)  # type: ignore[union-attr]
+            return self.states.index(name)
         except ValueError:
             raise ModelError(f"unknown state {name!r} in model {self.name!r}; known states: "
-                             f"{', '.join(self.states)}") from None  # type: ignore[arg-type]
+                             f"{', '.join(self.states)}") from None
 
     def limits_of(self, surface: str) -> tuple[float, float]:
         """Position limits ``(lower, upper)`` of one surface, in degrees."""
         k = self.surface_index(surface)
-        return float(self.lower_deg[k]), float(self.upper_deg[k])  # type: ignore[index]
+        return float(self.lower_deg[k]), float(self.upper_deg[k])
 
     @property
     def limits_deg(self) -> tuple[np.ndarray, np.ndarray]:
         """``(lower, upper)`` position limits of every surface, in degrees."""
-        return self.lower_deg, self.upper_deg  # type: ignore[return-value]
+        return self.lower_deg, self.upper_deg
 
     # -- conversions ---------------------------------------------------------
     @classmethod
@@ -224,8 +248,9 @@ class Aircraft:
             if not hasattr(sys, attr):
                 raise ModelError(f"expected a python-control StateSpace; got "
                                  f"{type(sys).__name__} without {attr!r}")
-        names = {"states": list(sys.state_labels), "surfaces": list(sys.input_labels),
-                 "outputs": list(sys.output_labels)}
+        names: dict[str, Any] = {"states": list(sys.state_labels),
+                                 "surfaces": list(sys.input_labels),
+                                 "outputs": list(sys.output_labels)}
         names.update({k: kwargs.pop(k) for k in list(kwargs) if k in names})
         kwargs.setdefault("name", getattr(sys, "name", "aircraft") or "aircraft")
         return cls(A=sys.A, B=sys.B, C=sys.C, D=sys.D, **names, **kwargs)
