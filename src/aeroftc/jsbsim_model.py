@@ -114,7 +114,7 @@ def _collector(jsbsim: Any) -> Any:
     """An ``FGLogger`` that keeps JSBSim's log records in a list (built once)."""
     global _LOGGER_CLASS
     if _LOGGER_CLASS is None:
-        class _Collect(jsbsim.FGLogger):  # type: ignore[misc, name-defined]
+        class _Collect(jsbsim.FGLogger):
             def __init__(self) -> None:
                 super().__init__()
                 self.parts: list[str] = []
@@ -282,14 +282,14 @@ def effector_units(model: Aircraft) -> dict[str, str]:
     if _MARK not in src:
         return {}
     found = dict(re.findall(r"(?:;|,) ([A-Za-z0-9_]+) -?[0-9.]+ (deg|%)(?=[,;])", src))
-    return {s: found[s] for s in model.surfaces if s in found}  # type: ignore[union-attr]
+    return {s: found[s] for s in model.surfaces if s in found}
 
 
 def _number(v: object, what: str, lo: float, hi: float, unit: str) -> float:
     why = bad_number(v.item() if isinstance(v, np.ndarray) and v.ndim == 0 else v)
     if why is not None:
         raise type_error(ModelError)(f"{what} is {why}; expected a number in {unit}")
-    x = float(v)  # type: ignore[arg-type]
+    x = float(v)  # type: ignore[arg-type]  # bad_number() has just accepted v as a number
     if not math.isfinite(x) or not lo <= x <= hi:
         raise ModelError(f"{what} is {v!r} {unit}; expected {lo:g} to {hi:g} {unit}")
     return x
@@ -324,7 +324,7 @@ def _condition(aircraft: object, altitude_ft: object, mach: object, kcas: object
         raise ModelError(f"augmented is {augmented!r}; expected True or False")
     d = None
     if aircraft_dir is not None:
-        p = Path(aircraft_dir).expanduser()  # type: ignore[arg-type]
+        p = Path(aircraft_dir).expanduser()  # type: ignore[arg-type]  # a path; else TypeError
         if not (p / aircraft / f"{aircraft}.xml").is_file():
             raise ModelError(f"aircraft_dir {str(aircraft_dir)!r} has no {aircraft}/"
                              f"{aircraft}.xml; expected a JSBSim aircraft directory")
@@ -459,7 +459,7 @@ def _rate_of(c: _Component) -> float | None:
         sets = [(_num(s.find("position"), 0.0), _num(s.find("time"), 0.0))
                 for s in c.el.iter("setting")]
         rates = [abs(p1 - p0) / t1 for (p0, _), (p1, t1) in zip(sets, sets[1:], strict=False)
-                 if t1 and t1 > 0 and p1 != p0]  # type: ignore[operator]
+                 if t1 and t1 > 0 and p1 != p0]
         return min(rates) if rates else None
     if c.tag == "actuator":
         r = _float(c.el.find("rate_limit"))
@@ -541,14 +541,14 @@ def _build_folder(cond: JSBSimCondition, src_root: Path,
             gain = _num(c.el.find("gain"), 1.0) or 1.0
             lo = _num(rng.find("min") if rng is not None else None, -1.0)
             hi = _num(rng.find("max") if rng is not None else None, 1.0)
-            lo, hi = sorted((gain * lo, gain * hi))  # type: ignore[operator]
+            lo, hi = sorted((gain * lo, gain * hi))
         else:
             clip = c.el.find("clipto")
             if clip is not None:
                 lo, hi = _num(clip.find("min"), -1.0), _num(clip.find("max"), 1.0)
             elif c.tag == "kinematic":
                 pos = [_num(s.find("position"), 0.0) for s in c.el.iter("setting")]
-                lo, hi = min(pos), max(pos)  # type: ignore[type-var]
+                lo, hi = min(pos), max(pos)
             else:
                 raise ModelError(f"JSBSim aircraft {cond.aircraft!r}: cannot tell the range "
                                  f"of {p} (written by the {c.tag} {c.name!r}, which has no "
@@ -569,7 +569,7 @@ def _build_folder(cond: JSBSimCondition, src_root: Path,
                     conv = scale
                 else:  # a normalised (-1..1 or 0..1) kinematic ahead of the scale
                     pos = [_num(s.find("position"), 0.0) for s in cq.el.iter("setting")]
-                    span = (max(pos) - min(pos)) or 1.0  # type: ignore[type-var, operator]
+                    span = (max(pos) - min(pos)) or 1.0
                     conv = scale * (hi - lo) / span
                 rate = min(rate, r * conv)
             if cq.tag == "actuator":
@@ -879,19 +879,19 @@ def _engine_time_constants(ses: _Session) -> dict[int, float]:
     Ta = np.asarray(T)
     out: dict[int, float] = {}
     target = 1.0 - math.exp(-1.0)
-    for j, e in enumerate(engines):
+    for j, eng in enumerate([e.engine for e in engines if e.engine is not None]):
         col = Ta[:, j]
         final = col[-1] - col[0]
         if not math.isfinite(final) or abs(final) < 1e-9:
-            out[e.engine] = 0.0  # type: ignore[index]
+            out[eng] = 0.0
             continue
         frac = (col - col[0]) / final
         k = int(np.argmax(frac >= target))
         if k == 0:
-            out[e.engine] = 0.0  # type: ignore[index]
+            out[eng] = 0.0
             continue
         f0, f1 = frac[k - 1], frac[k]     # linear interpolation around 63 %
-        out[e.engine] = float(  # type: ignore[index]
+        out[eng] = float(
             (k - 1 + (target - f0) / (f1 - f0 if f1 != f0 else 1.0)) * dt)
     return out
 
@@ -1021,7 +1021,7 @@ def _record(ses: _Session, A: np.ndarray, B: np.ndarray,
     lo = np.minimum(lo, -eps)
     hi = np.maximum(hi, eps)
     rate = np.array([e.rate for e in effs])
-    tau = np.array([taus.get(e.engine, 0.0) if e.engine is not None else e.tau  # type: ignore
+    tau = np.array([taus.get(e.engine, 0.0) if e.engine is not None else e.tau
                     for e in effs])
     x0 = ses.trim_state
     trim_text = ", ".join(f"{e.name} {e.trim * e.scale:.2f} {e.unit}" for e in effs)
