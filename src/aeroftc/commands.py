@@ -139,7 +139,7 @@ class Signal:
         """The signal (deg) at the times ``t`` (s)."""
         t = np.asarray(t, dtype=float)
         if self.kind == "table":
-            return np.interp(t, self.times_s, self.values_deg)  # type: ignore[arg-type]
+            return np.interp(t, self.times_s, self.values_deg)  # type: ignore[arg-type]  # set for a table
         # a sample that lands on a switching time within rounding counts as switched
         tol = 1e-9 * max(1.0, abs(self.start_s))
         tau = t - self.start_s
@@ -149,16 +149,17 @@ class Signal:
         if self.kind == "step":
             return np.where(on, a, 0.0)
         if self.kind == "pulse":
-            return np.where(on & (tau < d - tol), a, 0.0)  # type: ignore[operator]
+            return np.where(on & (tau < d - tol), a, 0.0)  # type: ignore[operator]  # __post_init__ requires it for this kind
         if self.kind == "doublet":
-            first = on & (tau < d - tol)  # type: ignore[operator]
-            second = (tau >= d - tol) & (tau < 2 * d - tol)  # type: ignore[operator]
+            first = on & (tau < d - tol)  # type: ignore[operator]  # __post_init__ requires it for this kind
+            second = (tau >= d - tol) & (tau < 2 * d - tol)  # type: ignore[operator]  # __post_init__ requires it for this kind
             return np.where(first, a, np.where(second, -a, 0.0))
         if self.kind == "ramp":
-            return np.where(on, a * np.clip(tau / d, 0.0, 1.0), 0.0)  # type: ignore[operator]
+            return np.where(on, a * np.clip(tau / d, 0.0, 1.0), 0.0)  # type: ignore[operator]  # __post_init__ requires it for this kind
         # sine
         alive = on if d is None else on & (tau < d - tol)
-        return np.where(alive, a * np.sin(2 * np.pi * self.frequency_hz * tau), 0.0)
+        f = self.frequency_hz
+        return np.where(alive, a * np.sin(2 * np.pi * f * tau), 0.0)  # type: ignore[operator]  # __post_init__ requires it for this kind
 
     def spec(self) -> str:
         """The SPEC text of this signal (tables: ``<table>``)."""
@@ -171,7 +172,7 @@ class Signal:
         if self.kind == "sine":
             tail = "" if d is None else f":{d:g}"
             return f"{self.channel}:sine:{a:g}:{self.frequency_hz:g}{tail}{at}"
-        return f"{self.channel}:table:<{len(self.times_s)} rows>"  # type: ignore[arg-type]
+        return f"{self.channel}:table:<{len(self.times_s)} rows>"  # type: ignore[arg-type]  # a table
 
 
 @dataclass(frozen=True)
@@ -264,7 +265,9 @@ class Command:
     @classmethod
     def table(cls, channel: str, times_s: object, values_deg: object) -> Command:
         """Linear interpolation of ``(times_s, values_deg)``; end values held outside."""
-        return cls((Signal(channel, "table", times_s=times_s, values_deg=values_deg),))  # type: ignore[arg-type]
+        # Signal.__post_init__ converts and checks the two (any 1-D sequence of numbers)
+        return cls((Signal(channel, "table", times_s=times_s,  # type: ignore[arg-type]
+                           values_deg=values_deg),))  # type: ignore[arg-type]
 
     @classmethod
     def from_csv(cls, path: str | os.PathLike[str], channel: str | None = None) -> Command:
@@ -433,4 +436,4 @@ def _parse_item(item: str, base_dir: str | os.PathLike[str] | None) -> Command:
     if kind == "sine":
         return Command.sine(channel, nums[0], nums[1], at=t0,
                             duration_s=nums[2] if len(nums) > 2 else None)
-    return getattr(Command, kind)(channel, nums[0], nums[1], at=t0)  # type: ignore[no-any-return]
+    return getattr(Command, kind)(channel, nums[0], nums[1], at=t0)

@@ -153,7 +153,7 @@ def parse_failures(
                 raise type_error(FailureError)(
                     f"effectiveness of {names[k]!r} is {bad_number(value)}; expected a "
                     "number in [0, 1] (0 = failed, 1 = healthy)")
-            v = float(value)  # type: ignore[arg-type]
+            v = float(value)
             if not np.isfinite(v) or not 0.0 <= v <= 1.0:
                 raise FailureError(f"effectiveness of {names[k]!r} is {value!r}; expected a number "
                                    "in [0, 1] (0 = failed, 1 = healthy)")
