@@ -171,12 +171,12 @@ def flight_modes(model: Aircraft, *, trim_speed: float | None = None) -> ModeTab
     """
     if not isinstance(model, Aircraft):
         raise ModelError(f"flight_modes takes an aeroftc.Aircraft; got {type(model).__name__}")
-    missing = [s for s in _LON + _LAT if s not in model.states]  # type: ignore[operator]
+    missing = [s for s in _LON + _LAT if s not in model.states]
     if missing:
         raise ModelError(f"model {model.name!r} has no state(s) {', '.join(missing)}; the mode "
                          "table needs V, alpha, theta, q, beta, phi, p, r (as from_jsbsim "
                          "gives)")
-    idx = [model.states.index(s) for s in _LON + _LAT]  # type: ignore[union-attr]
+    idx = [model.states.index(s) for s in _LON + _LAT]
     if trim_speed is None:
         trim_speed = _trim_speed(model)
     else:

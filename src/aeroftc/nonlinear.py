@@ -85,7 +85,7 @@ def _session_for(model: Aircraft) -> tuple[_Session, list[int]]:
         raise SimulationError(f"cannot rebuild the JSBSim model of {model.name!r}: {exc}"
                               ) from None
     names = [e.name for e in ses.effectors]
-    missing = [s for s in model.surfaces if s not in names]  # type: ignore[union-attr]
+    missing = [s for s in model.surfaces if s not in names]
     if missing:
         raise SimulationError(f"model {model.name!r} has surface(s) {', '.join(missing)} that "
                               f"the JSBSim model {cond.aircraft!r} does not have (it has "
@@ -94,7 +94,7 @@ def _session_for(model: Aircraft) -> tuple[_Session, list[int]]:
         raise SimulationError(f"model {model.name!r} has states {model.states}; the "
                               "nonlinear engine needs from_jsbsim's V, alpha, theta, q, beta, "
                               "phi, p, r")
-    return ses, [names.index(s) for s in model.surfaces]  # type: ignore[union-attr]
+    return ses, [names.index(s) for s in model.surfaces]
 
 
 def simulate_nonlinear(
@@ -155,7 +155,8 @@ def simulate_nonlinear(
                   allocator=allocator, x0=x0, label=label)
     case = _resolve_case(model, sc, time)
     # _resolve_case leaves the command unevaluated (the linear engine evaluates it per chunk)
-    case.pilot = case.command.evaluate(time, model.surfaces)  # type: ignore[union-attr]
+    # but always set (a Command, possibly empty)
+    case.pilot = case.command.evaluate(time, model.surfaces)  # type: ignore[union-attr]  # always set there
     ses, cols = _session_for(model)
     try:
         raw = _fly(model, ses, cols, case, time, h, failure_mode)
@@ -244,7 +245,7 @@ def _fly(model: Aircraft, ses: _Session, cols: list[int], case: Any, time: np.nd
                 demand[k] = dv
                 d_k = dv.tolist()
             else:
-                d_k = d_rows[k]  # type: ignore[index]
+                d_k = d_rows[k]  # type: ignore[index]  # a list when not closed
             last = k == N - 1
             row, hrow = defl[k], hits[k]
             for j in rng:
