@@ -405,7 +405,7 @@ def resolve_problem(
     """Common front end: (name, surfaces, B, failure, limits) from a model or a bare ``B``."""
     if isinstance(model, Aircraft):
         name, surfaces, B = model.name, tuple(model.surfaces), model.B
-        lim = model.limits_deg if limits is None else limits
+        lim: tuple[object, object] | None = model.limits_deg if limits is None else limits
     else:
         B = finite_matrix(model, "B", error=ReconfigurationError)
         if B.shape[1] == 0 or B.shape[0] == 0:
@@ -417,7 +417,7 @@ def resolve_problem(
     lims = None
     if lim is not None:
         try:
-            lo_raw, hi_raw = lim  # type: ignore[misc]
+            lo_raw, hi_raw = lim
         except (TypeError, ValueError):
             raise ReconfigurationError("limits must be a pair (lower, upper) of arrays with one "
                                        f"entry per surface ({n}); got {lim!r}") from None
@@ -478,7 +478,9 @@ def resolve_envelope(
             k = list(surfaces).index(ch)
             lo[k], hi[k] = a, b
     else:
-        try:
+        lo_raw: object
+        hi_raw: object
+        try:  # any pair unpacks; anything else raises one of the two errors caught below
             lo_raw, hi_raw = envelope  # type: ignore[misc]
         except (TypeError, ValueError):
             raise ReconfigurationError(
