@@ -189,7 +189,7 @@ class Coverage:
     @functools.cached_property
     def reasons(self) -> tuple[str, ...]:
         """Why each set's law was selected, or why none was (the words of ``reconfigure``)."""
-        all_failed = self.failed_mask.all(axis=1)
+        all_failed = np.asarray(self.failed_mask.all(axis=1))
         return tuple(_reason(int(self.selected_xi[i]), self.mu[i], self.eps[i],
                              int(self.rank[i]), self.mu_max, float(self.eps_limit[i]),
                              bool(all_failed[i])) for i in range(len(self)))
@@ -565,7 +565,7 @@ def _batched_worst_case(H: np.ndarray, env: tuple[np.ndarray, np.ndarray],
     else:
         dmax, dmin = box_extremes(H, env)
     ratio, _, inside = limit_use(dmax, dmin, lims, rtol=rtol)
-    return ratio.max(axis=-1), inside.all(axis=-1)
+    return ratio.max(axis=-1), np.asarray(inside.all(axis=-1))
 
 
 def coverage(

@@ -103,7 +103,7 @@ def _element(obj: object, name: str) -> StateSpaceData:
 
 
 def _frozen(a: object, dtype: type = float) -> np.ndarray:
-    arr = np.array(a, dtype=dtype)
+    arr: np.ndarray = np.array(a, dtype=dtype)
     arr.setflags(write=False)
     return arr
 
@@ -496,7 +496,7 @@ def load_loop(path: str | os.PathLike[str]) -> Loop:
     """
     if hasattr(path, "read_bytes") and not isinstance(path, os.PathLike):
         where = str(path)  # an importlib resource
-        text = read_text_file(path, "loop file", error=LoopError)  # type: ignore[arg-type]
+        text = read_text_file(path, "loop file", error=LoopError)  # type: ignore[arg-type]  # reads as a Path
     else:
         p = path_argument(path, "the loop file", error=LoopError)
         where = str(p)

@@ -137,7 +137,9 @@ def _resolve_models(models: Sequence[Aircraft], failed: object, envelope: object
         raise ReconfigurationError(
             f"models must be a non-empty sequence of aeroftc Aircraft (one per flight "
             f"condition); got {type(models).__name__}")
-    Bs, envs, lims_all = [], [], []
+    Bs: list[np.ndarray] = []
+    envs: list[tuple[np.ndarray, np.ndarray]] = []
+    lims_all: list[tuple[np.ndarray, np.ndarray]] = []
     failure = None
     surfaces0 = None
     for k, mdl in enumerate(models):
