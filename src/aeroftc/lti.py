@@ -45,6 +45,7 @@ import math
 import sys
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 import scipy.linalg
@@ -215,19 +216,19 @@ def _siso_tf_to_ss(num: np.ndarray, den: np.ndarray, where: str) -> tuple[np.nda
     return A, B, C, np.array([[d]])
 
 
-def _tf_to_ss(tf: object, dt: float | None) -> StateSpaceData:
+def _tf_to_ss(tf: Any, dt: float | None) -> StateSpaceData:  # a control.TransferFunction
     """Realise a (MIMO) python-control TransferFunction element by element.
 
     Each column gets the states of its elements (not minimal when elements of
     a column share poles: the extra modes are uncontrollable or unobservable
     copies of the same poles, so every stability count stays consistent).
     """
-    p, m = tf.noutputs, tf.ninputs  # type: ignore[attr-defined]
+    p, m = tf.noutputs, tf.ninputs
     blocks_A, cols_B, rows_C = [], [], []
     D = np.zeros((p, m))
     for j in range(m):
         for i in range(p):
-            a, b, c, d = _siso_tf_to_ss(tf.num[i][j], tf.den[i][j],  # type: ignore[attr-defined]
+            a, b, c, d = _siso_tf_to_ss(tf.num[i][j], tf.den[i][j],
                                         f"transfer function element ({i}, {j})")
             D[i, j] = d[0, 0]
             if a.shape[0]:
@@ -307,8 +308,8 @@ def as_state_space(obj: object, *, dt: float | None = None, name: str = "system"
     return out
 
 
-def _control_dt(sys: object, name: str) -> float | None:
-    dt = sys.dt  # type: ignore[attr-defined]
+def _control_dt(sys: Any, name: str) -> float | None:  # a python-control system
+    dt = sys.dt
     if dt is None or dt == 0:
         return None
     if dt is True:
@@ -527,12 +528,12 @@ def _refined_response(ss: StateSpaceData, s: np.ndarray, steps: int = 2) -> np.n
     return out
 
 
-_FORM_CACHE: dict[tuple[str, int], tuple[tuple[object, ...], tuple[np.ndarray, ...]]] = {}
+_FORM_CACHE: dict[tuple[str, int], tuple[tuple[object, ...], tuple[Any, ...]]] = {}
 
 
 def _cached_form(kind: str, ss: StateSpaceData,
-                 compute: Callable[[StateSpaceData], tuple[np.ndarray, ...]]
-                 ) -> tuple[np.ndarray, ...]:
+                 compute: Callable[[StateSpaceData], tuple[Any, ...]]
+                 ) -> tuple[Any, ...]:
     """``compute(ss)`` once per (immutable) system.
 
     Keyed by ``id(ss)``; a hit also needs the very same A, B and C arrays (held by
