@@ -48,7 +48,7 @@ closed-loop poles at ``±jω₀``.
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Any
 
@@ -662,9 +662,9 @@ def _certify(Mn: np.ndarray, ub: np.ndarray, d: np.ndarray, rounds: int = 6,
     return ub, d, lb, delta
 
 
-def _multiloop(build: _MBuilder, w: np.ndarray, Mn: np.ndarray, ub0: np.ndarray,
-               d0: np.ndarray, do_refine: bool, chans: tuple[str, ...], skew: float,
-               at: str) -> DiskMargin:
+def _multiloop(build: Callable[[np.ndarray], np.ndarray], w: np.ndarray, Mn: np.ndarray,
+               ub0: np.ndarray, d0: np.ndarray, do_refine: bool, chans: tuple[str, ...],
+               skew: float, at: str) -> DiskMargin:
     """The multiloop margin: sup over ω of the μ bounds, zoomed around the peak."""
     ub, d, lb, delta = _certify(Mn, ub0, d0)
     W, UB, LB, DL, DD = [w], [ub], [lb], [delta], [d]
@@ -1003,7 +1003,8 @@ def _allpass_gain(f: complex, w0: float) -> StateSpaceData:
     a = w0 / math.tan(target / 2)
     # (a − s)/(a + s) = −1 + 2a/(s + a)
     g = sign * mag
-    return StateSpaceData([[-a]], [[1.0]], [[2 * a * g]], [[-g]])
+    return StateSpaceData(np.array([[-a]]), np.array([[1.0]]), np.array([[2 * a * g]]),
+                          np.array([[-g]]))
 
 
 def worst_case_loop(loop: Loop, margin: DiskMargin) -> Loop:
