@@ -13,6 +13,9 @@ from typing import TYPE_CHECKING, Any, cast
 import numpy as np
 
 if TYPE_CHECKING:  # annotations only: importing this module does not import matplotlib
+    from typing import Protocol
+
+    import xarray as xr
     from matplotlib.axes import Axes
     from matplotlib.figure import Figure
 
@@ -24,6 +27,15 @@ if TYPE_CHECKING:  # annotations only: importing this module does not import mat
     from .reconfigured import ReconfiguredStudy
     from .regions import MarginDependence, StabilityRegion
     from .simulation import SimulationResult
+
+    class _PowerError(Protocol):
+        """A law with a power ``mu`` and an error ``eps`` (as plot_front marks it)."""
+
+        @property
+        def mu(self) -> float: ...
+        @property
+        def eps(self) -> float: ...
+
 
 __all__ = ["plot_power_error", "new_figure", "plot_coverage",
            "plot_simulation", "plot_simulation_comparison", "plot_front",
@@ -289,7 +301,7 @@ def plot_simulation_comparison(
 
 
 def plot_front(front: ParetoFront, rec: Reconfiguration | None = None, *,
-               laws: Sequence[tuple[str, object]] = (), ax: Axes | None = None) -> Figure:
+               laws: Sequence[tuple[str, _PowerError]] = (), ax: Axes | None = None) -> Figure:
     """The continuous power–error front with paper 1's discrete steps on it.
 
     ``front`` is an :class:`aeroftc.ParetoFront`; ``rec`` (optional) the
@@ -319,7 +331,7 @@ def plot_front(front: ParetoFront, rec: Reconfiguration | None = None, *,
         ax.axhline(rec.mu_max, color="C2", ls="--", lw=1,
                    label=f"μ_max = {rec.mu_max:.4g}")
     for k, (label, law) in enumerate(laws):
-        ax.plot([law.eps], [law.mu], marker="o^vD*"[k % 5], ls="none",  # type: ignore
+        ax.plot([law.eps], [law.mu], marker="o^vD*"[k % 5], ls="none",
                 color=f"C{(k + 4) % 10}", ms=7, label=label)
     ax.set_xscale("log")
     ax.set_xlabel("error ε = ‖B − B_f H‖_F")
@@ -659,7 +671,7 @@ ENVELOPE_PANELS = (("compensable", "compensable (paper 1's selection)", "flag"),
                    ("disk_margin", "multiloop disk margin α", "value"))
 
 
-def plot_envelope(ds: object, failure: str, *, panels: Sequence[str] | None = None) -> Figure:
+def plot_envelope(ds: xr.Dataset, failure: str, *, panels: Sequence[str] | None = None) -> Figure:
     """Envelope maps of one failure set in the altitude–speed plane (a sweep Dataset).
 
     One panel per quantity (default those of :data:`ENVELOPE_PANELS` present in
@@ -668,25 +680,25 @@ def plot_envelope(ds: object, failure: str, *, panels: Sequence[str] | None = No
     """
     from matplotlib.colors import ListedColormap
 
-    names = [p for p in ENVELOPE_PANELS if p[0] in ds]  # type: ignore[operator]
+    names = [p for p in ENVELOPE_PANELS if p[0] in ds]
     if panels is not None:
         names = [p for p in names if p[0] in panels]
     if not names:
         raise ValueError("the sweep has none of the mapped quantities "
                          f"({', '.join(p[0] for p in ENVELOPE_PANELS)})")
-    fails = [str(f) for f in ds["failure"].values]  # type: ignore[index]
+    fails = [str(f) for f in ds["failure"].values]
     if failure not in fails:
         raise ValueError(f"failure {failure!r} is not in the sweep; failures: "
                          f"{', '.join(fails[:12])}{' ...' if len(fails) > 12 else ''}")
-    speed = "kcas" if "kcas" in ds.dims else "mach"  # type: ignore[attr-defined]
-    cell = ds.sel(failure=failure)  # type: ignore[attr-defined]
-    alt = np.asarray(ds["altitude"].values, dtype=float)  # type: ignore[index, type-var]
-    spd = np.asarray(ds[speed].values, dtype=float)  # type: ignore[index, type-var]
+    speed = "kcas" if "kcas" in ds.dims else "mach"
+    cell = ds.sel(failure=failure)
+    alt = np.asarray(ds["altitude"].values, dtype=float)
+    spd = np.asarray(ds[speed].values, dtype=float)
     ncol = min(2, len(names))
     nrow = (len(names) + ncol - 1) // ncol
     fig, axes = new_figure(nrows=nrow, ncols=ncol, figsize=(5.2 * ncol, 3.8 * nrow),
                            squeeze=False)
-    untrimmed = np.asarray(ds["trimmed"].values) == 0  # type: ignore[index]
+    untrimmed = np.asarray(ds["trimmed"].values) == 0
     flag_cmap = ListedColormap(["0.88", "#d62728", "#2ca02c"])
     for k, (var, title, kind) in enumerate(names):
         ax = axes[k // ncol][k % ncol]
@@ -710,7 +722,7 @@ def plot_envelope(ds: object, failure: str, *, panels: Sequence[str] | None = No
     return fig
 
 
-def plot_worst_failures(ds: object, *, top: int = 12, ax: Axes | None = None) -> Figure:
+def plot_worst_failures(ds: xr.Dataset, *, top: int = 12, ax: Axes | None = None) -> Figure:
     """The failure sets with the smallest share of trimmed conditions inside the limits.
 
     Horizontal bars per failure set: the fraction of trimmed conditions where
@@ -721,13 +733,13 @@ def plot_worst_failures(ds: object, *, top: int = 12, ax: Axes | None = None) ->
         fig, ax = new_figure(figsize=(6.4, 0.35 * top + 1.4))
     else:
         fig = _figure_of(ax)
-    trimmed = np.asarray(ds["trimmed"].values) == 1  # type: ignore[index]
+    trimmed = np.asarray(ds["trimmed"].values) == 1
     n = max(int(trimmed.sum()), 1)
-    fails = [str(f) for f in ds["failure"].values]  # type: ignore[index]
-    cols = [c for c in ("compensable", "within_limits", "stable") if c in ds]  # type: ignore
+    fails = [str(f) for f in ds["failure"].values]
+    cols = [c for c in ("compensable", "within_limits", "stable") if c in ds]
     if not cols:
         raise ValueError("the sweep has no compensable / within_limits / stable variables")
-    frac = {c: (np.asarray(ds[c].values)[trimmed] == 1).sum(axis=0) / n  # type: ignore[index]
+    frac = {c: (np.asarray(ds[c].values)[trimmed] == 1).sum(axis=0) / n
             for c in cols}
     key = frac.get("within_limits", frac[cols[0]]) + 1e-3 * frac.get("stable", 0.0)
     order = np.argsort(key, kind="stable")[:top]
