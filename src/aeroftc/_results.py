@@ -125,7 +125,7 @@ def result(cls: T) -> T:
     """Class decorator: the result contract (short repr, strict-JSON ``to_dict``)."""
     if not dataclasses.is_dataclass(cls):
         raise TypeError(f"@result expects a dataclass, got {cls.__name__}")
-    cls.__repr__ = short_repr  # type: ignore[assignment]
+    cls.__repr__ = short_repr  # type: ignore[method-assign]  # the contract replaces it
     # the class's own to_dict, or one it inherits from another result class
     own: Callable[..., Any] | None = cls.__dict__.get("to_dict") or getattr(cls, "to_dict", None)
     if own is None:
@@ -138,5 +138,5 @@ def result(cls: T) -> T:
         def to_dict(self: Any, *args: Any, **kwargs: Any) -> dict[str, Any]:
             out: dict[str, Any] = json_safe(own(self, *args, **kwargs))
             return out
-    cls.to_dict = to_dict  # type: ignore[attr-defined]
+    cls.to_dict = to_dict  # type: ignore[attr-defined]  # added to any dataclass type
     return cls

@@ -211,7 +211,7 @@ def handle_errors(func: F) -> F:
         except BaseException as exc:  # noqa: BLE001 - the CLI must never show a traceback
             raise typer.Exit(_report_exception(exc)) from None
 
-    return wrapper  # type: ignore[return-value]
+    return wrapper  # type: ignore[return-value]  # functools.wraps: the same signature as F
 
 
 def make_progress(console: Console | None = None, *, spinner: bool = False,
@@ -1277,12 +1277,12 @@ def sweep_cmd(
         def link(url: str) -> None:
             stderr.print(f"Dask dashboard: {url}", highlight=False, soft_wrap=True)
 
+        extra: dict[str, Any] = ({"nonlinear": {"law": nonlinear_law,
+                                                "amplitude_deg": nonlinear_amplitude}}
+                                 if nonlinear else {})
         ds = sweep(aircraft, altitude_ft=alt, mach=mgrid, kcas=kgrid, failures=fsets,
                    controller=law, client=client, store=out, workers=workers, progress=step,
-                   dashboard=link,
-                   **({"nonlinear": {"law": nonlinear_law,
-                                     "amplitude_deg": nonlinear_amplitude}}
-                      if nonlinear else {}))
+                   dashboard=link, **extra)
     written: dict[str, str] = {}
     fails = [str(f) for f in ds["failure"].values]
     if csv_out is not None:
