@@ -37,7 +37,7 @@ from ._results import result
 from ._validation import describe, finite_matrix
 from .controller import Controller
 from .errors import LoopError, ReconfigurationError, type_error
-from .failures import parse_failures
+from .failures import Failure, parse_failures
 from .loop import LATERAL_DESIGN, Loop, lateral_example
 from .lti import StateSpaceData, as_state_space
 from .margins import DiskMargins, disk_margins
@@ -475,7 +475,8 @@ def reconfigured_cases(
     rec = reconfigure(model, failed, mu_max=mu_max, eps_max=eps_max)
     n = model.n_surfaces
     dB = float(np.linalg.norm(rec.B - rec.B_f))
-    cases = [("healthy", None, np.eye(n), math.nan, math.nan, None),
+    cases: list[tuple[str, int | None, np.ndarray, float, float, Failure | None]] = [
+             ("healthy", None, np.eye(n), math.nan, math.nan, None),
              ("failed, no reconfiguration", None, np.eye(n), 0.0, dB, rec.failure)]
     steps = [("pseudo-inverse", rec.steps[0])]
     if rec.selected is not None:
