@@ -39,7 +39,7 @@ def check_output_dir(out: str | os.PathLike[str], overwrite: bool = False) -> bo
         raise type_error(ReportError)(
             f"the report directory is {out!r:.60}; expected a directory name, e.g. "
             "--out aeroftc-report")
-    if "\x00" in os.fspath(out):  # type: ignore[operator]
+    if "\x00" in os.fspath(out):
         raise ReportError(f"the report directory {out!r:.60} contains a NUL character, which "
                           "no file system accepts; choose another directory name")
     out = Path(out)

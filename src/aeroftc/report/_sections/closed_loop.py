@@ -26,8 +26,8 @@ def _closed_loop_section(inp: DemoInput) -> Section:
     for c in study.cases:
         dm = c.disk
         rows.append((c.label, c.xi, c.mu, c.eps, c.stable, c.spectral_abscissa,
-                     *[None if dm is None else d.alpha for d in
-                       (dm.loop_at_a_time if dm is not None else [None] * len(chans))],
+                     *([d.alpha for d in dm.loop_at_a_time] if dm is not None
+                       else [None] * len(chans)),
                      None if dm is None else dm.multiloop.alpha,
                      None if dm is None else dm.multiloop.gain_range[0],
                      None if dm is None else dm.multiloop.gain_range[1],

@@ -2,11 +2,11 @@
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 
 if TYPE_CHECKING:
-    pass
-from .._model import DemoInput, ReportFigure, ReportTable, Section
+    from ...constrained import ConstrainedReconfiguration
+from .._model import Cell, DemoInput, ReportFigure, ReportTable, Section
 
 FRONT_CURVE_POINTS = 400
 CONSTRAINED_ENVELOPES = (1.0, 0.5, 0.25)
@@ -30,7 +30,9 @@ def _front_section(inp: DemoInput) -> Section:
                       "front_mu": law.mu, "front_lambda": law.lam,
                       "front_within_limits": None if law.worst_case is None
                       else law.worst_case.within_limits})
-    crows, cdata, claws = [], [], []
+    crows: list[tuple[Cell, ...]] = []
+    cdata: list[dict[str, Any]] = []
+    claws: list[ConstrainedReconfiguration | None] = []
     lims = ac.limits_deg
     for h in CONSTRAINED_ENVELOPES:
         env = failure_envelope(ac, inp.failed, h)

@@ -10,7 +10,7 @@ from ...reconfiguration import reconfigure
 
 if TYPE_CHECKING:
     pass
-from .._model import DemoInput, ReportFigure, ReportTable, Section
+from .._model import Cell, DemoInput, ReportFigure, ReportTable, Section
 
 # -- A real aircraft (JSBSim), issue 14 -------------------------------------------------------
 #: The JSBSim case of the report: 737 at cruise, rudder failed, a right turn.
@@ -46,7 +46,7 @@ def _jsbsim_section(inp: DemoInput) -> Section:
                        m.period_s if m.oscillatory else m.time_constant_s,
                        aug_modes[m.name].damping if aug_modes.get(m.name) else None)
                       for m in bare_modes.modes)
-    rows_B = []
+    rows_B: list[tuple[Cell, ...]] = []
     units = effector_units(ac)
     for k, name in enumerate(ac.surfaces):
         unit = units[name]
@@ -57,7 +57,9 @@ def _jsbsim_section(inp: DemoInput) -> Section:
     ia, i0, i1, ir = (ac.surface_index(s) for s in ("aileron", "throttle_0", "throttle_1",
                                                     "rudder"))
     fam = tuple((st.xi, st.mu, st.eps, st.admissible, float(st.H[ia, ir]), float(st.H[i0, ir]),
-                 float(st.H[i1, ir]), float(st.worst_case.ratio.max())) for st in rec.steps)
+                 float(st.H[i1, ir]),
+                 float(st.worst_case.ratio.max()))  # type: ignore[union-attr]  # the model has limits
+                for st in rec.steps)
     env = failure_envelope(ac, "rudder", 0.5, failed_fraction=0.25)
     law = reconfigure_within_limits(ac, "rudder", envelope=env)
     runs = [simulate(ac, JSBSIM_TURN, t_final=JSBSIM_T_FINAL, label="healthy")]

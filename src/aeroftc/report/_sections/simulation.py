@@ -10,7 +10,7 @@ from ...failures import parse_failures
 
 if TYPE_CHECKING:
     pass
-from .._model import DemoInput, ReportFigure, ReportTable, Section
+from .._model import Cell, DemoInput, ReportFigure, ReportTable, Section
 
 #: The paper-1 Fig. 2 manoeuvre of the demo (the paper prints no amplitude; see the section).
 SIMULATION_COMMAND = "stabilizer:step:-7.5@1"
@@ -40,9 +40,10 @@ def _simulation_section(inp: DemoInput) -> Section:
     healthy = batch[0]
     long_states = [s for s in ("alpha", "theta", "omega_z") if s in healthy.state_names]
     states = long_states or list(healthy.state_names[:3])
-    shown = [s for s in ("elevator_left", "aileron_left", "spoiler_left") if s in ac.surfaces]
+    shown: list[str] = [s for s in ("elevator_left", "aileron_left", "spoiler_left")
+                        if s in ac.surfaces]
     shown = shown or list(ac.surfaces[:3])
-    rows = []
+    rows: list[tuple[Cell, ...]] = []
     runs_data = []
     for r in batch:
         dev = r.deviation_from(healthy, states)
@@ -54,7 +55,7 @@ def _simulation_section(inp: DemoInput) -> Section:
                           "deviation_from_healthy": dev})
     series_cols = ["run", "t"] + [f"{s}" for s in states] + [
         f"{kind}_{s}" for s in shown for kind in ("demand", "deflection")]
-    series_rows = []
+    series_rows: list[tuple[Cell, ...]] = []
     for r in batch:
         cols = [r.state(s) for s in states]
         for s in shown:
