@@ -33,7 +33,7 @@ from __future__ import annotations
 
 import itertools
 import math
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Any
 
@@ -177,10 +177,11 @@ def _pole_classification(loop: Loop, pade_order: int | None = None) -> Classific
 @dataclass
 class _Piece:
     kind: str  # "axis", "indent", "arc"
-    fn: Callable[[np.ndarray], np.ndarray]
+    fn: Callable[..., np.ndarray]  # of t (the lambdas bind their constants as defaults)
     t: np.ndarray
-    vals: np.ndarray | None = None  # monitored values (K, N)
-    L: np.ndarray | None = None  # (m, m, N)
+    # both set by _evaluate_piece before any use
+    vals: np.ndarray = None  # type: ignore[assignment]  # monitored values (K, N)
+    L: np.ndarray = None  # type: ignore[assignment]  # (m, m, N)
     w0: float = math.nan  # indent: the boundary point jω0 it goes around
     radius: float = 0.0  # indent: its radius
     quarter: bool = False  # indent: a quarter circle (at s = 0 or the Nyquist frequency)
@@ -389,14 +390,14 @@ def _build_analysis(loop: Loop) -> _Analysis:
             f"check the gains ({loop.gains.tolist()}) and the units of the model")
     w_lo = float(mags.min()) * 1e-3
     discrete = loop.is_discrete
-    w_nyq = math.pi / loop.dt if discrete else math.inf
+    w_nyq = math.pi / loop.dt if loop.dt is not None else math.inf
     W = math.inf if discrete else float(mags.max()) * 1e3
     axis = _axis_poles(loop)
     # indentation radii: well inside the distance to anything else, above the cluster spread
     cl = closed_loop_poles(loop)
     # the shared marginal band, as the poles method uses it (z-plane band → s-plane by 1/T)
     tol = _st.tolerance(cl)
-    tol_s = tol / loop.dt if discrete else tol
+    tol_s = tol / loop.dt if loop.dt is not None else tol
     cl_s = _to_s(cl, loop)
     ol_s = _to_s(loop.open_loop_poles(), loop)
     feats = np.concatenate([cl_s, ol_s])
@@ -577,7 +578,7 @@ def _near_axis_zeros(an: _Analysis, v: np.ndarray,
     k = k[np.argsort(est[keep])[:24]]
     z0 = s_ax[k].astype(complex)
     z = z0.copy()
-    tol_s = an.tol / loop.dt if loop.is_discrete else an.tol
+    tol_s = an.tol / loop.dt if loop.dt is not None else an.tol
     conv = np.zeros(z.size, dtype=bool)
     for _ in range(50):
         act = ~conv
@@ -750,7 +751,7 @@ def _det_fun(loop: Loop) -> Callable[[np.ndarray], np.ndarray]:
 
 
 def _ro(a: object, dtype: type = float) -> np.ndarray:
-    arr = np.array(a, dtype=dtype)
+    arr: np.ndarray = np.array(a, dtype=dtype)
     arr.setflags(write=False)
     return arr
 
@@ -948,7 +949,7 @@ def _user_omega(omega: object, loop: Loop) -> np.ndarray:
         raise LoopError("omega must hold finite non-negative frequencies in rad/s")
     if np.any(np.diff(w) <= 0):
         raise LoopError("omega must be strictly increasing")
-    if loop.is_discrete and w[-1] > math.pi / loop.dt * (1 + 1e-12):
+    if loop.dt is not None and w[-1] > math.pi / loop.dt * (1 + 1e-12):
         raise LoopError(f"omega goes up to {w[-1]:.4g} rad/s, beyond the Nyquist frequency "
                         f"π/T0 = {math.pi / loop.dt:.4g} rad/s of this discrete loop")
     return w
@@ -1098,7 +1099,7 @@ class LoopMargins:
     def __len__(self) -> int:
         return len(self.channels)
 
-    def __iter__(self):  # type: ignore[no-untyped-def]
+    def __iter__(self) -> Iterator[ChannelMargins]:
         return iter(self.channels)
 
     def to_dict(self) -> dict[str, Any]:
@@ -1382,7 +1383,7 @@ def _endpoint_crossings(loop: Loop, i: int, wp: np.ndarray,
     with np.errstate(all="ignore"):
         v0 = _l_at(loop, np.array([0.0]), i)[0]
     ends.append((0.0, v0))
-    if loop.is_discrete:
+    if loop.dt is not None:
         wn = math.pi / loop.dt
         with np.errstate(all="ignore"):
             ends.append((wn, _l_at(loop, np.array([wn]), i)[0]))
