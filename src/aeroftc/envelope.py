@@ -232,10 +232,10 @@ class _Provider:
     def __call__(self, altitude_ft: float, speed: float) -> Aircraft:
         if self.kind == "jsbsim":
             try:
-                from .jsbsim_model import from_jsbsim  # type: ignore[import-not-found]
+                from .jsbsim_model import from_jsbsim
             except ImportError as exc:
                 raise SweepError(_NO_JSBSIM + f" ({exc})") from None
-            kw = {"altitude_ft": float(altitude_ft), self.speed_name: float(speed)}
+            kw: dict[str, Any] = {"altitude_ft": float(altitude_ft), self.speed_name: float(speed)}
             kw.update(dict(self.options))
             model = from_jsbsim(self.payload, **kw)
         elif self.kind == "callable":
@@ -670,7 +670,7 @@ def _check_store(path: Path, settings: dict[str, Any]) -> None:
                          "another store path (nothing was written)")
     if fp != _digest(settings):
         try:
-            old = json.loads(attrs.get("aeroftc_sweep_settings", "{}"))
+            old = json.loads(attrs.get("aeroftc_sweep_settings", "{}"))  # type: ignore[arg-type]  # we wrote a str
         except ValueError:
             old = {}
         diff = sorted(k for k in set(old) | set(settings) if old.get(k) != settings.get(k))
@@ -714,7 +714,9 @@ class _Writer:
         import zarr
 
         self.g = zarr.open_group(str(path), mode="r+")
-        self.arrays = {n: self.g[n] for n in names}
+        # zarr arrays; zarr's hints type an item of a Group as array-or-group and a row
+        # as array-like, so the integer row indexing below is left untyped
+        self.arrays: dict[str, Any] = {n: self.g[n] for n in names}
 
     def write(self, out: Sequence[tuple[int, int, Mapping[str, Any], Any]]) -> None:
         """One task's conditions: per variable, each altitude row (one chunk) read and
@@ -1113,8 +1115,8 @@ def sweep(
                 if cluster is not None:
                     cluster.close()
     stats["wall_seconds"] = time.perf_counter() - wall0
-    if writer is not None:
-        ds = open_sweep(store)  # type: ignore[arg-type]
+    if store is not None:    # exactly when there is a writer
+        ds = open_sweep(store)
     else:
         assert mem is not None
         ds = skeleton.copy()
