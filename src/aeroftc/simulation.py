@@ -452,7 +452,7 @@ def _law_text(law: object) -> str:
     if isinstance(law, str):
         return law
     if hasattr(law, "xi"):
-        return f"xi={law.xi}"  # type: ignore[attr-defined]
+        return f"xi={law.xi}"
     return "custom H"
 
 
@@ -470,7 +470,7 @@ def resolve_law(model: Aircraft, failed: object, law: object) -> np.ndarray:
     if law is None or isinstance(law, str) and law.strip().lower() == "none":
         return np.eye(n)
     if hasattr(law, "H"):  # a ReconfigurationStep, FrontLaw, ConstrainedReconfiguration, ...
-        law = law.H  # type: ignore[attr-defined]
+        law = law.H
     if not isinstance(law, str):
         return finite_matrix(law, "H", error=SimulationError, shape=(n, n))
     key = law.strip().lower()
@@ -607,7 +607,7 @@ def _time_grid(t_final: object, dt: object) -> tuple[np.ndarray, float]:
     if bad_number(t_final) is not None:
         raise type_error(SimulationError)(f"t_final is {bad_number(t_final)}; expected a "
                                           "number of seconds")
-    tf = float(t_final)  # type: ignore[arg-type]
+    tf = float(t_final)  # type: ignore[arg-type]  # bad_number() accepted it
     if not math.isfinite(tf) or tf <= 0:
         raise SimulationError(f"t_final is {t_final!r} s; expected a positive number of seconds")
     if dt is None:
@@ -616,7 +616,7 @@ def _time_grid(t_final: object, dt: object) -> tuple[np.ndarray, float]:
         if bad_number(dt) is not None:
             raise type_error(SimulationError)(f"dt is {bad_number(dt)}; expected a number of "
                                               "seconds")
-        h = float(dt)  # type: ignore[arg-type]
+        h = float(dt)  # type: ignore[arg-type]  # bad_number() accepted it
         if not math.isfinite(h) or h <= 0:
             raise SimulationError(f"dt is {dt!r} s; expected a positive step in seconds")
     ratio = tf / h
@@ -639,10 +639,10 @@ def _x0(model: Aircraft, x0: object) -> np.ndarray:
     if isinstance(x0, Mapping):
         out = np.zeros(m)
         for k, v in x0.items():
-            if k not in model.states:  # type: ignore[operator]
+            if k not in model.states:
                 raise SimulationError(f"x0 names the unknown state {k!r}; known states: "
-                                      f"{', '.join(model.states)}")  # type: ignore[arg-type]
-            out[model.states.index(k)] = float(v)  # type: ignore[union-attr]
+                                      f"{', '.join(model.states)}")
+            out[model.states.index(k)] = float(v)
         if not np.all(np.isfinite(out)):
             raise SimulationError("x0 has a non-finite value; expected finite numbers")
         return out
@@ -655,15 +655,15 @@ def _measure_maps(model: Aircraft, law: Controller) -> tuple[np.ndarray, np.ndar
     q = len(law.measure)
     Mx, Md = np.zeros((q, m)), np.zeros((q, n))
     for i, name in enumerate(law.measure):
-        if name in model.outputs:  # type: ignore[operator]
-            k = model.outputs.index(name)  # type: ignore[union-attr]
-            Mx[i], Md[i] = model.C[k], model.D[k]  # type: ignore[index]
-        elif name in model.states:  # type: ignore[operator]
-            Mx[i, model.states.index(name)] = 1.0  # type: ignore[union-attr]
+        if name in model.outputs:
+            k = model.outputs.index(name)
+            Mx[i], Md[i] = model.C[k], model.D[k]
+        elif name in model.states:
+            Mx[i, model.states.index(name)] = 1.0
         else:
             raise SimulationError(
                 f"Controller {law.name!r} measures the unknown signal {name!r}; known outputs: "
-                f"{', '.join(model.outputs)}; states: {', '.join(model.states)}")  # type: ignore
+                f"{', '.join(model.outputs)}; states: {', '.join(model.states)}")
     E = law.surface_matrix(tuple(model.surfaces), error=SimulationError)
     return Mx, Md, E
 
@@ -704,7 +704,7 @@ def _run_group(model: Aircraft, plant: _Plant, cases: list[_Case], dt: float,
     step_room = None if rate is None else np.where(lag, np.where(lag, rate, 1.0) * tau,
                                                    rate * dt)  # no inf * 0
     nz = m + nl
-    pilot = np.stack([c.pilot for c in cases],                  # (S, N, n)
+    pilot = np.stack([c.pilot for c in cases],  # type: ignore[misc]  # evaluated: (S, N, n)
                      out=_buffer(work, "pilot", (S, N, n), zero=False))
     Z = _buffer(work, "Z", (S, N, nz), zero=False)              # Z[:, 1:] is computed
     Z[:, 0] = 0.0
@@ -862,8 +862,8 @@ def _propagate(Phi: np.ndarray, Gam: np.ndarray, Z: np.ndarray, W: np.ndarray) -
         pows[i] = Phi @ pows[i - 1]
     P = pows[1:].reshape(L * nz, nz)                            # rows: Φ^1 .. Φ^L
     PG = np.concatenate([pows[:L] @ Gam, np.zeros((1, nz, n))])  # Φ^k Γ, k < L, then 0
-    i, j = np.meshgrid(np.arange(L), np.arange(L), indexing="ij")
-    T = PG[np.where(i >= j, i - j, L)].transpose(0, 2, 1, 3).reshape(L * nz, L * n)
+    ii, jj = np.meshgrid(np.arange(L), np.arange(L), indexing="ij")
+    T = PG[np.where(ii >= jj, ii - jj, L)].transpose(0, 2, 1, 3).reshape(L * nz, L * n)
     PT, TT = np.ascontiguousarray(P.T), np.ascontiguousarray(T.T)
     z = Z[:, 0]
     for b in range(0, N - 1, L):
@@ -878,7 +878,7 @@ def _propagate(Phi: np.ndarray, Gam: np.ndarray, Z: np.ndarray, W: np.ndarray) -
 
 def _allocate(case: _Case, u: np.ndarray, n: int) -> np.ndarray:
     try:
-        out = case.allocator(u.copy())  # type: ignore[misc]
+        out = case.allocator(u.copy())  # type: ignore[misc]  # called only when set
     except SimulationError:
         raise
     except Exception as exc:  # noqa: BLE001 - the user's code: wrap it, keep its traceback
@@ -975,7 +975,7 @@ def _limit_use_many(time: np.ndarray, demand: np.ndarray, rate_hit: np.ndarray,
 
 def _resolve_case(model: Aircraft, sc: Scenario, time: np.ndarray,
                   laws: dict[tuple[bytes, str], np.ndarray] | None = None) -> _Case:
-    failure = parse_failures(sc.failed, model.surfaces)  # type: ignore[arg-type]
+    failure = parse_failures(sc.failed, model.surfaces)
     if sc.allocator is not None:
         if not callable(sc.allocator):
             raise SimulationError(f"allocator is {sc.allocator!r}; expected a callable mapping "
@@ -1002,7 +1002,7 @@ def _resolve_case(model: Aircraft, sc: Scenario, time: np.ndarray,
             "actuators, so both must be 0 here (give the model actuator time constants, or "
             "use aeroftc.reconfigured_loop for the continuous loop with delay)")
     cmd = parse_command(sc.command)
-    cmd.evaluate(time[:2], model.surfaces)  # type: ignore[arg-type]  # checks the channels
+    cmd.evaluate(time[:2], model.surfaces)  # checks the channels
     label = sc.label or _default_label(failure, sc)
     return _Case(label=label, failure=failure, H=H, allocator=sc.allocator, pilot=None,
                  law=sc.controller, x0=_x0(model, sc.x0), command=cmd)
@@ -1021,17 +1021,17 @@ def _finish(model: Aircraft, case: _Case, raw: dict[str, np.ndarray], time: np.n
     lo, hi = (np.asarray(v, float) for v in model.limits_deg)
     if use is None:                                 # at the full rate
         use = _limit_use(time, raw["demand"], raw["rate_hit"], lo, hi,
-                         model.surfaces, dt)  # type: ignore[arg-type]
+                         model.surfaces, dt)
     if kept != slice(None):         # copies: a view would keep the full-rate chunk alive
         raw = {k: v[kept].copy() for k, v in raw.items()}
         time = time[kept]
     x, defl = raw["x"], raw["defl"]
     C, D = model.C, model.D
     if C.shape == (x.shape[1],) * 2 and np.array_equal(C, np.eye(x.shape[1])) and \
-            not np.any(D):  # type: ignore[union-attr]
+            not np.any(D):
         y = x                                          # y = x: share the array
     else:
-        y = x @ C.T + (defl * case.failure.effectiveness) @ D.T  # type: ignore[union-attr]
+        y = x @ C.T + (defl * case.failure.effectiveness) @ D.T
     arrays = {k: np.ascontiguousarray(v) for k, v in
               (("x", x), ("y", y), ("pilot", raw["pilot"]), ("fb", raw["fb"]),
                ("demand", raw["demand"]), ("defl", defl))}
@@ -1042,8 +1042,8 @@ def _finish(model: Aircraft, case: _Case, raw: dict[str, np.ndarray], time: np.n
     return SimulationResult(
         label=case.label, model=model.name, time=t, states=arrays["x"], outputs=arrays["y"],
         pilot_deg=arrays["pilot"], feedback_deg=arrays["fb"], demand_deg=arrays["demand"],
-        deflection_deg=arrays["defl"], state_names=tuple(model.states),  # type: ignore[arg-type]
-        output_names=tuple(model.outputs), surfaces=tuple(model.surfaces),  # type: ignore
+        deflection_deg=arrays["defl"], state_names=tuple(model.states),
+        output_names=tuple(model.outputs), surfaces=tuple(model.surfaces),
         failure=case.failure, H=case.H, limit_use=use, dt=dt)
 
 
@@ -1210,23 +1210,24 @@ def simulate_many(
         slow = [i for i in idx if i not in fast]
         for part in (fast, slow):
             nc = None if part is fast else max(
-                (cases[i].law.n_states for i in part if cases[i].law is not None), default=0)
+                (c.law.n_states for c in (cases[i] for i in part) if c.law is not None), default=0)
             rows = _sim_chunk_rows(model, time.size, nc)
             for a in range(0, len(part), rows):     # bounded working memory per chunk
                 chunk = part[a:a + rows]
                 for i in chunk:                     # the commands, one chunk at a time
-                    cases[i].pilot = cases[i].command.evaluate(  # type: ignore[union-attr]
-                        time, model.surfaces)  # type: ignore[arg-type]
+                    cases[i].pilot = cases[i].command.evaluate(  # type: ignore[union-attr]  # _resolve_case sets it
+                        time, model.surfaces)
                 whole: dict[str, np.ndarray] = {}
                 raws = _run_group(model, plant, [cases[i] for i in chunk], h, time.size,
                                   work, whole)
                 uses = _limit_use_many(time, whole["demand"], whole["rate_hit"], lo, hi,
-                                       model.surfaces, h)  # type: ignore[arg-type]
+                                       model.surfaces, h)
                 for i, raw, use in zip(chunk, raws, uses, strict=True):
                     results[i] = _finish(model, cases[i], raw, time, h, kept, use)
                     cases[i].pilot = None
                 del raws
-    return SimulationBatch(results=tuple(results), discretisations=len(groups))  # type: ignore
+    return SimulationBatch(results=tuple(results),  # type: ignore[arg-type]  # all filled
+                           discretisations=len(groups))
 
 
 def simulate(
@@ -1305,7 +1306,7 @@ def simulate(
                                           f"({type(engine).__name__}); expected 'linear' or "
                                           f"{', '.join(map(repr, _ENGINES))}")
     if engine != "linear":  # another engine, loaded by name (see _ENGINES)
-        return _engine(engine)(model, command, failed=failed, H=H, t_final=t_final,  # type: ignore[no-any-return]
+        return _engine(engine)(model, command, failed=failed, H=H, t_final=t_final,
                                dt=dt, controller=controller, x0=x0, allocator=allocator,
                                label=label, engine=engine)
     model = _check_model(model)
@@ -1313,4 +1314,4 @@ def simulate(
         raise type_error(SimulationError)(f"label is {describe(label)}; expected a string")
     sc = Scenario(command=command, failed=failed, law=H, controller=controller,
                   allocator=allocator, x0=x0, label=label)
-    return simulate_many(model, [sc], t_final=t_final, dt=dt)[0]  # type: ignore[no-any-return]
+    return simulate_many(model, [sc], t_final=t_final, dt=dt)[0]
