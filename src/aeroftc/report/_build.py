@@ -12,7 +12,7 @@ from ..failures import parse_failures
 from ..model import Aircraft, airliner
 
 if TYPE_CHECKING:
-    pass
+    from ..loop import Loop
 from ._model import DemoInput, Report, Section, SectionSpec
 from ._render import _face
 
@@ -21,7 +21,7 @@ from ._render import _face
 # --------------------------------------------------------------------------------------------
 
 
-def _default_loop() -> object:
+def _default_loop() -> Loop | None:
     """The built-in lateral loop of paper 2 (None while :mod:`aeroftc.loop` is absent)."""
     try:
         from ..loop import lateral_example
@@ -46,7 +46,7 @@ def _call_on_step(on_step: Callable[..., None], event: str, spec: SectionSpec,
 def build_report(
     aircraft: Aircraft | None = None,
     failed: object = "stabilizer",
-    loop: object = None,
+    loop: Loop | None = None,
     *,
     only: Iterable[str] | None = None,
     on_step: Callable[[str, SectionSpec, Section | None], None] | None = None,

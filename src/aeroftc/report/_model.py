@@ -19,6 +19,8 @@ from ..reconfiguration import Reconfiguration, reconfigure
 if TYPE_CHECKING:
     from matplotlib.figure import Figure
 
+    from ..loop import Loop
+
 
 
 Cell = str | int | float | bool | None
@@ -104,7 +106,7 @@ class DemoInput:
     aircraft : Aircraft
     failed : object
         The failure specification (see :func:`aeroftc.parse_failures`).
-    loop : object or None
+    loop : Loop or None
         A feedback loop (:class:`aeroftc.loop.Loop`) for the stability sections, or None.
     builtin : bool
         True for the built-in airliner of paper 1: the papers' values are shown beside ours
@@ -115,7 +117,7 @@ class DemoInput:
 
     aircraft: Aircraft
     failed: object = "stabilizer"
-    loop: object = None
+    loop: Loop | None = None
     builtin: bool = True
     default_loop: bool = False
 
@@ -129,7 +131,8 @@ class DemoInput:
         """``loop_margins(loop)`` (paper 2's loop at a time), computed once."""
         from ..methods import loop_margins
 
-        return loop_margins(self.loop)  # type: ignore[arg-type]
+        assert self.loop is not None, "loop_margins of a report input without a loop"
+        return loop_margins(self.loop)
 
     @property
     def paper1_case(self) -> bool:

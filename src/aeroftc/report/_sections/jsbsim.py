@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -14,7 +14,7 @@ from .._model import Cell, DemoInput, ReportFigure, ReportTable, Section
 
 # -- A real aircraft (JSBSim), issue 14 -------------------------------------------------------
 #: The JSBSim case of the report: 737 at cruise, rudder failed, a right turn.
-JSBSIM_CASE = {"aircraft": "737", "altitude_ft": 30000.0, "mach": 0.78}
+JSBSIM_CASE: dict[str, Any] = {"aircraft": "737", "altitude_ft": 30000.0, "mach": 0.78}
 JSBSIM_TURN = ("aileron:pulse:4:2@1,aileron:pulse:-4:2@21,rudder:pulse:-1:2@1,"
                "rudder:pulse:1:2@21")
 JSBSIM_T_FINAL = 30.0
@@ -38,8 +38,8 @@ def _jsbsim_section(inp: DemoInput) -> Section:
     from ...modes import flight_modes
     from ...simulation import simulate
 
-    ac = from_jsbsim(**JSBSIM_CASE)  # type: ignore[arg-type]
-    aug = from_jsbsim(**JSBSIM_CASE, augmented=True)  # type: ignore[arg-type]
+    ac = from_jsbsim(**JSBSIM_CASE)
+    aug = from_jsbsim(**JSBSIM_CASE, augmented=True)
     bare_modes, aug_modes = flight_modes(ac), flight_modes(aug)
     mode_rows = tuple((m.name, f"{m.eigenvalue.real:.4f}{m.eigenvalue.imag:+.4f}j",
                        m.frequency_rad_s, m.damping,

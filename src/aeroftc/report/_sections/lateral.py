@@ -16,20 +16,21 @@ def _lateral_section(inp: DemoInput) -> Section:
     from ... import methods
 
     loop = inp.loop
-    disc = bool(loop.is_discrete)  # type: ignore[attr-defined]
-    poles = methods.closed_loop_poles(loop)  # type: ignore[arg-type]
-    ol = loop.open_loop_poles()  # type: ignore[attr-defined]
+    assert loop is not None, "a needs_loop section (the builder skips it without a loop)"
+    disc = bool(loop.is_discrete)
+    poles = methods.closed_loop_poles(loop)
+    ol = loop.open_loop_poles()
     abscissa = float(np.max(np.abs(poles))) if disc else float(np.max(poles.real))
-    by_poles = methods.is_stable(loop, "poles")  # type: ignore[arg-type]
-    rd = methods.return_difference(loop)  # type: ignore[arg-type]
+    by_poles = methods.is_stable(loop, "poles")
+    rd = methods.return_difference(loop)
     lm = inp.loop_margins
-    cl = methods.characteristic_loci(loop)  # type: ignore[arg-type]
-    oc = methods.output_cut(loop)  # type: ignore[arg-type]
+    cl = methods.characteristic_loci(loop)
+    oc = methods.output_cut(loop)
     from ...regions import state_cut_reading
 
     scr = state_cut_reading(loop)
     crit = "largest |z|" if disc else "largest Re s"
-    names = list(loop.channel_names)  # type: ignore[attr-defined]
+    names = list(loop.channel_names)
     verdicts: list[tuple[Cell, ...]] = [
         ("closed-loop poles (ground truth, Padé delays)", by_poles, f"{crit} = {abscissa:.4g}"),
         ("return difference det(I + L) (paper 2, eqs. 3–6)", rd.stable,
@@ -49,7 +50,7 @@ def _lateral_section(inp: DemoInput) -> Section:
                    c.delay_margin_s, c.stability_margin) for c in lm)
     agree = len({by_poles, rd.stable, lm.stable, cl.stable, oc.stable}) == 1
     data: dict[str, Any] = {
-        "channels": names, "delay_s": loop.delay,  # type: ignore[attr-defined]
+        "channels": names, "delay_s": loop.delay,
         "discrete": disc, "closed_loop_poles_real": poles.real,
         "closed_loop_poles_imag": poles.imag, "open_loop_poles_real": ol.real,
         "open_loop_poles_imag": ol.imag, "stable_by_poles": by_poles,

@@ -22,9 +22,10 @@ def _region_section(inp: DemoInput) -> Section:
     from ...regions import stability_region
 
     loop = inp.loop
+    assert loop is not None, "a needs_loop section (the builder skips it without a loop)"
     k1, k2 = (REGION_K1, REGION_K2) if inp.default_loop else _region_ranges(inp.loop_margins)
     reg = stability_region(loop, k1=k1, k2=k2, n=REGION_N,
-                           methods=region_methods(loop.n_channels))  # type: ignore[attr-defined]
+                           methods=region_methods(loop.n_channels))
     names = reg.channel_names
     rows: list[tuple[Cell, ...]] = [("exact D-decomposition", "—", reg.seconds,
                                      "boundary curves where det(I + diag(k) L(jω)) = 0, one "
