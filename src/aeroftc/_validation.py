@@ -135,7 +135,7 @@ def real_number(value: object, name: str, *, error: type[AeroftcError],
     why = bad_number(value)
     if why is not None:
         raise type_error(error)(f"{prefix}{name} is {why}; expected a real number")
-    v = float(value)  # type: ignore[arg-type]
+    v = float(value)  # type: ignore[arg-type]  # bad_number() accepted it
     if np.isnan(v) or (finite and np.isinf(v)):
         raise error(f"{prefix}{name} is {v}; expected a {'finite ' if finite else ''}number")
     return v
@@ -268,7 +268,7 @@ def nonnegative(value: object, name: str, *, error: type[AeroftcError],
     why = bad_number(value)
     if why is not None:
         raise type_error(error)(f"{name} is {why}; expected a number >= 0")
-    v = float(value)  # type: ignore[arg-type]
+    v = float(value)  # type: ignore[arg-type]  # bad_number() accepted it
     if np.isnan(v) or v < 0 or (not allow_inf and np.isinf(v)):
         raise error(f"{name} is {value!r}; expected a {'finite ' if not allow_inf else ''}"
                     "number >= 0")

@@ -41,10 +41,10 @@ def is_statespace(obj: object) -> bool:
 
 def _io_sizes(K: object) -> tuple[int, int] | None:
     """(inputs, outputs) of a dynamic controller; None for a static gain."""
-    if all(hasattr(K, a) for a in ("ninputs", "noutputs")):        # python-control LTI
-        return int(K.ninputs), int(K.noutputs)  # type: ignore[attr-defined]
-    if all(hasattr(K, a) for a in ("n_inputs", "n_outputs", "A")):  # aeroftc StateSpaceData
-        return int(K.n_inputs), int(K.n_outputs)  # type: ignore[attr-defined]
+    if hasattr(K, "ninputs") and hasattr(K, "noutputs"):            # python-control LTI
+        return int(K.ninputs), int(K.noutputs)
+    if hasattr(K, "n_inputs") and hasattr(K, "n_outputs") and hasattr(K, "A"):  # StateSpaceData
+        return int(K.n_inputs), int(K.n_outputs)
     return None
 
 
