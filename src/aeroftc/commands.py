@@ -266,8 +266,9 @@ class Command:
     def table(cls, channel: str, times_s: object, values_deg: object) -> Command:
         """Linear interpolation of ``(times_s, values_deg)``; end values held outside."""
         # Signal.__post_init__ converts and checks the two (any 1-D sequence of numbers)
-        return cls((Signal(channel, "table", times_s=times_s,  # type: ignore[arg-type]
-                           values_deg=values_deg),))  # type: ignore[arg-type]
+        return cls((Signal(channel, "table",
+                           times_s=times_s,  # type: ignore[arg-type]  # converted there
+                           values_deg=values_deg),))  # type: ignore[arg-type]  # likewise
 
     @classmethod
     def from_csv(cls, path: str | os.PathLike[str], channel: str | None = None) -> Command:

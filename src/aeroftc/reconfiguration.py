@@ -480,8 +480,8 @@ def resolve_envelope(
     else:
         lo_raw: object
         hi_raw: object
-        try:  # any pair unpacks; anything else raises one of the two errors caught below
-            lo_raw, hi_raw = envelope  # type: ignore[misc]
+        try:
+            lo_raw, hi_raw = envelope  # type: ignore[misc]  # else TypeError/ValueError below
         except (TypeError, ValueError):
             raise ReconfigurationError(
                 f"cannot read the envelope {envelope!r}; expected a fraction, a pair "
