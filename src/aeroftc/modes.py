@@ -206,7 +206,8 @@ def flight_modes(model: Aircraft, *, trim_speed: float | None = None) -> ModeTab
     lat = [c for c in cands if c not in lon]
     names: dict[int, str] = {}
 
-    def pick(group: list, score: Any, name: str, want_osc: bool | None) -> None:
+    def pick(group: list[tuple[complex, np.ndarray]], score: Any, name: str,
+             want_osc: bool | None) -> None:
         pool = [c for c in group if id(c) not in names
                 and (want_osc is None or (c[0].imag != 0) == want_osc)]
         if pool:

@@ -797,7 +797,7 @@ def _cells(k1: np.ndarray, k2: np.ndarray, lo1: float, h1: float, lo2: float,
 
 def _match_swaps(u: np.ndarray, v: np.ndarray) -> np.ndarray:
     """For each interval, True if slots must be swapped to continue the curves."""
-    def cost(a_u, a_v, b_u, b_v):
+    def cost(a_u: np.ndarray, a_v: np.ndarray, b_u: np.ndarray, b_v: np.ndarray) -> np.ndarray:
         va, vb = np.isfinite(a_u), np.isfinite(b_u)
         d = np.hypot(a_u - b_u, a_v - b_v)
         return np.where(va & vb, d, np.where(va == vb, 0.0, 1e12))
@@ -820,7 +820,7 @@ def _track(u: np.ndarray, v: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
 
 def _refine_flags(u: np.ndarray, v: np.ndarray, n1: int, n2: int) -> np.ndarray:
     """Intervals whose boundary segments are too long (or end) near the rectangle."""
-    def inside(uu, vv):
+    def inside(uu: np.ndarray, vv: np.ndarray) -> np.ndarray:
         return (uu > -2) & (uu < n1 + 1) & (vv > -2) & (vv < n2 + 1)
     flags = np.zeros(u.shape[0] - 1, dtype=bool)
     with np.errstate(invalid="ignore"):
