@@ -41,7 +41,15 @@ def test_plant_matches_python_control() -> None:
     w = np.logspace(-2, 2, 40)
     ours = aeroftc.frequency_response_array(loop.plant, w)
     theirs = ref.frequency_response(w).complex
-    np.testing.assert_allclose(ours, theirs, rtol=1e-9, atol=1e-12)
+    # A dense solve per frequency of the reference's own matrices is the truth; python-control
+    # itself is accurate to about 1e-12 of the response's scale with slycot (tb05ad), 1e-15
+    # without it, so it is compared at its own accuracy.
+    A, B, C, D = (np.asarray(m) for m in (ref.A, ref.B, ref.C, ref.D))
+    n = A.shape[0]
+    dense = np.stack([C @ np.linalg.solve(1j * wk * np.eye(n) - A, B) + D for wk in w], axis=-1)
+    scale = np.max(np.abs(dense))
+    np.testing.assert_allclose(ours, dense, rtol=1e-9, atol=1e-13 * scale)
+    np.testing.assert_allclose(ours, theirs, rtol=1e-9, atol=1e-9 * scale)
 
 
 def test_healthy_loop_contains_paper2_lateral_example() -> None:
