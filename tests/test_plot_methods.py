@@ -16,6 +16,7 @@ import matplotlib
 
 matplotlib.use("Agg")
 
+import numpy as np  # noqa: E402
 import pytest  # noqa: E402
 from matplotlib.figure import Figure  # noqa: E402
 
@@ -32,6 +33,10 @@ CASES: dict[str, tuple[Callable[[], object], Callable[..., Figure], bool]] = {
     "Coverage": (lambda: aeroftc.coverage(AC, 1), plots.plot_coverage, True),
     "SimulationResult": (lambda: aeroftc.simulate(AC, "stabilizer:step:-2@0.5", t_final=2.0),
                          plots.plot_simulation, False),
+    "SimulationBatch": (lambda: aeroftc.simulate_many(
+        AC, aeroftc.scenarios("stabilizer:step:-2@0.5", failures=[None, "stabilizer"],
+                              laws=["none", "pinv"]), t_final=2.0),
+                        plots.plot_simulation_batch, False),
     "ParetoFront": (lambda: aeroftc.pareto_front(AC, "stabilizer"), plots.plot_front, True),
     "StabilityRegion": (lambda: aeroftc.stability_region(LOOP, k1=(0, 8), k2=(0, 50), n=9,
                                                          channels=("rudder", "aileron")),
@@ -86,6 +91,48 @@ def test_plot_returns_the_plots_functions_figure(name: str) -> None:
         host, ax = plots.new_figure()
         with pytest.raises(TypeError, match=rf"{name}\.plot draws a new figure"):
             res.plot(ax=ax)                           # type: ignore[attr-defined]
+
+
+def _band(ax: object) -> tuple[float, float, float, float]:
+    """(t0, t1, y_min, y_max) of the envelope band (the one PolyCollection) on ``ax``."""
+    from matplotlib.collections import PolyCollection
+
+    polys = [c for c in ax.collections if isinstance(c, PolyCollection)]  # type: ignore[attr-defined]
+    assert len(polys) == 1
+    v = polys[0].get_paths()[0].vertices
+    return v[:, 0].min(), v[:, 0].max(), v[:, 1].min(), v[:, 1].max()
+
+
+@pytest.mark.parametrize("n_runs", [3, 12])
+def test_batch_band_is_the_envelope_of_the_runs(n_runs: int) -> None:
+    """The band spans min … max of the runs (computed here from each run separately); up to
+    ``lines`` runs every run is drawn too, beyond that only the band's two bounds."""
+    cmds = [f"stabilizer:step:{-0.5 * (k + 1)}@0.2" for k in range(n_runs)]
+    batch = aeroftc.simulate_many(AC, [aeroftc.Scenario(c, failed="stabilizer") for c in cmds],
+                                  t_final=1.0)
+    fig = batch.plot(states=["alpha"], surfaces=["elevator_left"])
+    a_state, a_surf = fig.axes[0], fig.axes[1]
+    alpha = np.array([r.state("alpha") for r in batch])
+    elev = np.array([r.deflection("elevator_left") for r in batch])
+    for ax, Y in ((a_state, alpha), (a_surf, elev)):
+        t0, t1, lo, hi = _band(ax)
+        assert (t0, t1) == (0.0, pytest.approx(1.0))
+        assert lo == pytest.approx(Y.min()) and hi == pytest.approx(Y.max())
+        assert len(ax.get_lines()) == (n_runs if n_runs <= 8 else 2) + 2 * (ax is a_surf)
+    lo_deg, hi_deg = AC.limits_deg
+    k = AC.surfaces.index("elevator_left")
+    dashed = sorted(ln.get_ydata()[0] for ln in a_surf.get_lines() if ln.get_linestyle() == "--")
+    assert dashed == [lo_deg[k], hi_deg[k]]                     # the limits, drawn
+
+
+def test_batch_plot_refuses_what_it_cannot_draw() -> None:
+    runs = aeroftc.scenarios("stabilizer:step:-1@0.2", failures=[None, "stabilizer"])
+    summary = aeroftc.simulate_many(AC, runs, t_final=1.0, keep="summary")
+    with pytest.raises(ValueError, match="keep='summary'"):
+        summary.plot()
+    full = aeroftc.simulate_many(AC, runs, t_final=1.0)
+    with pytest.raises(aeroftc.SimulationError, match="unknown surface 'flap'"):
+        full.plot(surfaces=["flap"])
 
 
 def test_keywords_go_to_the_plots_function() -> None:

@@ -15,6 +15,7 @@ import numpy as np
 if TYPE_CHECKING:  # annotations only: importing this module does not import matplotlib
     from matplotlib.axes import Axes
     from matplotlib.figure import Figure
+    from xarray import Dataset
 
     from .coverage import Coverage
     from .front import ParetoFront
@@ -23,10 +24,10 @@ if TYPE_CHECKING:  # annotations only: importing this module does not import mat
     from .reconfiguration import Reconfiguration
     from .reconfigured import ReconfiguredStudy
     from .regions import MarginDependence, StabilityRegion
-    from .simulation import SimulationResult
+    from .simulation import SimulationBatch, SimulationResult
 
 __all__ = ["plot_power_error", "new_figure", "plot_coverage",
-           "plot_simulation", "plot_simulation_comparison", "plot_front",
+           "plot_simulation", "plot_simulation_comparison", "plot_simulation_batch", "plot_front",
            "plot_stability_region", "plot_disk_margins", "plot_reconfigured",
            "plot_loop_margins", "plot_return_difference", "plot_characteristic_loci"]
 
@@ -285,6 +286,74 @@ def plot_simulation_comparison(
     head = title or f"{results[0].model}: " + " / ".join(r.label for r in results)
     fig.suptitle(head + "\ndeflections: solid = actual, dashed = demand; red = beyond the limits",
                  fontsize=9)
+    return fig
+
+
+def plot_simulation_batch(batch: SimulationBatch, *, states: Sequence[str] | None = None,
+                          surfaces: Sequence[str] | None = None, lines: int = 8) -> Figure:
+    """The envelope of a batch's runs: states and surface deflections against time.
+
+    Left column: the states (default: the four with the largest peak over every run).
+    Right column: the actual deflection of each surface (default: the surfaces some run
+    asked to move), with the region beyond the model's position limits shaded.  The band
+    is the envelope (min … max over the runs, at each time); with at most ``lines`` runs
+    each run is also drawn and labelled, beyond that only the band and its bounds.
+    A batch simulated with ``keep="summary"`` has no histories to draw (a ``ValueError``).
+    """
+    results = list(batch)
+    if not results:
+        raise ValueError("plot_simulation_batch: the batch has no runs")
+    t = results[0].time
+    if t.size < 2:
+        raise ValueError("plot_simulation_batch: the batch keeps only the final sample "
+                         "(keep='summary'); run simulate_many with keep='all' to plot histories")
+    if any(r.time.shape != t.shape or not np.array_equal(r.time, t) for r in results):
+        raise ValueError("plot_simulation_batch: the runs have different time grids")
+    first = results[0]
+    if states is None:
+        peaks = np.max(np.abs(np.stack([r.states for r in results])), axis=(0, 1))
+        order = np.argsort(-peaks)
+        states = [first.state_names[k] for k in order[:4] if peaks[k] > 0] or \
+            list(first.state_names[:1])
+    if surfaces is None:
+        moved = np.max(np.abs(np.stack([r.demand_deg for r in results])), axis=(0, 1)) > 1e-9
+        surfaces = [s for s, m in zip(first.surfaces, moved, strict=True) if m][:6] or \
+            list(first.surfaces[:1])
+    cols = [[np.stack([r.state(n) for r in results]) for n in states],
+            [np.stack([r.deflection(n) for r in results]) for n in surfaces]]   # (runs, N)
+    rows = max(len(states), len(surfaces))
+    fig, axes = new_figure(nrows=rows, ncols=2, figsize=(10.0, 1.9 * rows + 0.9),
+                           sharex=True, squeeze=False)
+    each = len(results) <= lines
+    for i in range(rows):
+        for j in range(2):
+            ax = axes[i][j]
+            names = states if j == 0 else surfaces
+            if i >= len(names):
+                ax.set_visible(False)
+                continue
+            name = names[i]
+            Y = cols[j][i]
+            ax.fill_between(t, Y.min(axis=0), Y.max(axis=0), color="C0", alpha=0.2, lw=0,
+                            label=f"envelope of {len(results)} runs")
+            if each:
+                for k, r in enumerate(results):
+                    ax.plot(t, Y[k], color=f"C{k + 1}", lw=1.0, label=r.label)
+            else:
+                ax.plot(t, Y.min(axis=0), color="C0", lw=0.8)
+                ax.plot(t, Y.max(axis=0), color="C0", lw=0.8)
+            if j == 0:
+                ax.set_ylabel(_state_label(name), fontsize=8)
+            else:
+                uses = [r.use(name) for r in results]
+                _shade_limits(ax, min(u.lower_deg for u in uses), max(u.upper_deg for u in uses))
+                ax.set_ylabel(f"{name} (deg)", fontsize=8)
+            ax.grid(True, alpha=0.3)
+            ax.tick_params(labelsize=7)
+    axes[0][0].legend(fontsize=7, loc="best")
+    _label_time_axes(axes, [len(states), len(surfaces)])
+    fig.suptitle(f"{first.model}: {len(results)} runs — band = min … max over the runs; "
+                 "red = beyond the limits", fontsize=9)
     return fig
 
 
@@ -659,7 +728,18 @@ ENVELOPE_PANELS = (("compensable", "compensable (paper 1's selection)", "flag"),
                    ("disk_margin", "multiloop disk margin α", "value"))
 
 
-def plot_envelope(ds: object, failure: str, *, panels: Sequence[str] | None = None) -> Figure:
+def _sweep(ds: object, fn: str) -> None:
+    """Refuse anything but a sweep's Dataset (what :func:`aeroftc.sweep` returns)."""
+    if not all(hasattr(ds, a) for a in ("data_vars", "dims", "sel")):
+        raise TypeError(f"{fn} expects the xarray Dataset of aeroftc.sweep (or open_sweep), "
+                        f"got {type(ds).__name__}")
+    missing = [v for v in ("failure", "trimmed") if v not in ds]  # type: ignore[operator]
+    if missing:
+        raise ValueError(f"{fn}: the Dataset is not an aeroftc sweep (no {', '.join(missing)}); "
+                         "pass what aeroftc.sweep or open_sweep returns")
+
+
+def plot_envelope(ds: Dataset, failure: str, *, panels: Sequence[str] | None = None) -> Figure:
     """Envelope maps of one failure set in the altitude–speed plane (a sweep Dataset).
 
     One panel per quantity (default those of :data:`ENVELOPE_PANELS` present in
@@ -668,6 +748,7 @@ def plot_envelope(ds: object, failure: str, *, panels: Sequence[str] | None = No
     """
     from matplotlib.colors import ListedColormap
 
+    _sweep(ds, "plot_envelope")
     names = [p for p in ENVELOPE_PANELS if p[0] in ds]  # type: ignore[operator]
     if panels is not None:
         names = [p for p in names if p[0] in panels]
@@ -710,13 +791,14 @@ def plot_envelope(ds: object, failure: str, *, panels: Sequence[str] | None = No
     return fig
 
 
-def plot_worst_failures(ds: object, *, top: int = 12, ax: Axes | None = None) -> Figure:
+def plot_worst_failures(ds: Dataset, *, top: int = 12, ax: Axes | None = None) -> Figure:
     """The failure sets with the smallest share of trimmed conditions inside the limits.
 
     Horizontal bars per failure set: the fraction of trimmed conditions where
     paper 1's law is compensable, inside the limits and (when the sweep closed
     the loops) stable — worst first.
     """
+    _sweep(ds, "plot_worst_failures")
     if ax is None:
         fig, ax = new_figure(figsize=(6.4, 0.35 * top + 1.4))
     else:

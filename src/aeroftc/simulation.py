@@ -346,6 +346,17 @@ class SimulationBatch(Sequence[SimulationResult]):
         return {"results": [r.to_dict(series=series) for r in self.results],
                 "discretisations": self.discretisations}
 
+    def plot(self, ax: Axes | None = None, **kw: Any) -> Figure:
+        """The envelope of the runs: states and deflections against time, limits shaded.
+
+        Calls :func:`aeroftc.plots.plot_simulation_batch` and returns its ``Figure`` (always
+        a new one of several axes: ``ax`` must be None); ``kw`` go to the function.
+        """
+        no_axes(self, ax)
+        from .plots import plot_simulation_batch
+
+        return plot_simulation_batch(self, **kw)
+
 
 # ---------------------------------------------------------------------------
 # scenarios and laws
