@@ -27,10 +27,10 @@ ORDER: tuple[str, ...] = (
     "errors", "_validation", "_io", "_results", "_stability",
     "model", "jsbsim_model", "modes",
     "failures", "reconfiguration", "front", "constrained", "robust", "allocation",
-    "controller", "coverage",
+    "controller",
     "commands", "simulation", "nonlinear",
     "lti", "loop", "methods", "margins", "regions",
-    "reconfigured", "envelope",
+    "reconfigured", "coverage", "envelope",
     "plots", "report", "cli",
 )
 #: Free to import anything: the package's face and its ``python -m`` entry point.

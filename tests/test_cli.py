@@ -81,3 +81,21 @@ def test_bad_model_file(tmp_path: Path) -> None:
 def test_help() -> None:
     res = run("reconfigure", "--help")
     assert res.exit_code == 0 and "--fail" in res.stdout
+
+
+def test_demo_svg_writes_every_figure_as_svg_too(tmp_path: Path,
+                                                 monkeypatch: pytest.MonkeyPatch) -> None:
+    """``aeroftc demo --svg`` is ``write_report(svg=True)``: one SVG beside each PNG."""
+    from aeroftc import report as report_mod
+
+    monkeypatch.setattr(report_mod, "SECTIONS", tuple(
+        s for s in report_mod.SECTIONS if s.id in ("model", "reconfiguration")))
+    for flag, out in (([], tmp_path / "png"), (["--svg"], tmp_path / "svg")):
+        res = run("demo", "--out", str(out), *flag)
+        assert res.exit_code == 0, res.output
+        pngs = sorted(p.stem for p in (out / "figures").glob("*.png"))
+        svgs = sorted(p.stem for p in (out / "figures").glob("*.svg"))
+        assert pngs
+        assert svgs == (pngs if flag else [])
+        for p in (out / "figures").glob("*.svg"):
+            assert p.read_text()[:200].lstrip().startswith("<?xml") and "<svg" in p.read_text()

@@ -94,3 +94,68 @@ def test_coverage_with_law_reports_closed_loops() -> None:
     # lateral law; the diagonal one gave 1.0615)
     ref = aeroftc.disk_margins(aeroftc.lateral_example()).multiloop.alpha
     assert stab["stable"] is True and stab["disk_margin"] == pytest.approx(ref, abs=1e-3)
+
+
+@pytest.mark.parametrize("value", ["0", "-1", "nan", "inf"])
+def test_coverage_max_memory_must_be_positive(value: str) -> None:
+    res = run("coverage", "--max-memory", value)
+    assert res.exit_code == 2
+    assert res.stderr.count("\n") == 1 and "--max-memory" in res.stderr
+    assert "positive number of GiB" in res.stderr
+
+
+def test_coverage_max_memory_refuses_before_work_and_names_the_option() -> None:
+    """All 255 sets need about 0.4 MiB (coverage_memory): refused under 1e-4 GiB, run above."""
+    from aeroftc.coverage import coverage_memory
+
+    need = coverage_memory(255, 8, 8)
+    small, big = need / 2 / 2**30, need * 2 / 2**30
+    res = run("coverage", "--max-failures", "8", "--max-memory", f"{small!r}")
+    assert res.exit_code == 2 and res.stderr.count("\n") == 1
+    assert "255 failure sets" in res.stderr and "--max-memory" in res.stderr
+    res = run("coverage", "--max-failures", "8", "--max-memory", f"{big!r}", "--json")
+    assert res.exit_code == 0, res.output
+    assert len(json.loads(res.stdout)["sets"]) == 255
+
+
+def test_coverage_reports_progress_without_a_controller(monkeypatch: pytest.MonkeyPatch) -> None:
+    """The command passes progress= (and max_memory in bytes) with or without a controller."""
+    import sys
+
+    mod = sys.modules["aeroftc.coverage"]
+    real, seen, kws = mod.coverage, [], {}
+
+    def spy(*args: object, **kw: object):  # type: ignore[no-untyped-def]
+        kws.update(kw)
+        user = kw["progress"]
+
+        def both(done: int, total: int) -> None:
+            seen.append((done, total))
+            user(done, total)  # type: ignore[operator]
+
+        return real(*args, **{**kw, "progress": both})
+
+    monkeypatch.setattr(mod, "coverage", spy)
+    res = run("coverage", "--max-failures", "2", "--max-memory", "0.5")
+    assert res.exit_code == 0, res.output
+    assert seen and seen[-1] == (36, 36) and kws["controller"] is None
+    assert kws["max_memory"] == 0.5 * 2**30
+
+
+def test_coverage_progress_bar_on_a_terminal_only(monkeypatch: pytest.MonkeyPatch) -> None:
+    """On a terminal the bar shows the failure sets, then the loops; on a pipe stderr stays
+    empty (rich's transient bar would leave a blank line there)."""
+    import io
+
+    from rich.console import Console
+
+    from aeroftc import cli
+
+    res = run("coverage", "--max-failures", "1")
+    assert res.exit_code == 0 and res.stderr == ""
+    buf = io.StringIO()
+    monkeypatch.setattr(cli, "stderr", Console(file=buf, force_terminal=True, width=100))
+    res = run("coverage", "--max-failures", "1", "--with-controller")
+    assert res.exit_code == 0, res.output
+    assert "reconfiguring the failure sets" in buf.getvalue()
+    assert "closing the loops" in buf.getvalue()

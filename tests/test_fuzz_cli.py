@@ -341,6 +341,7 @@ def arguments(cmd: str, files: dict[str, Path], out: Path) -> Callable[[st.DrawF
                                                             "[/]")))] + options(draw, {
                 "--model": model, "--mu-max": num, "--eps-max": num, "--eps-max-rel": num,
                 "--value": st.sampled_from(("worst_ratio", "mu", "eps", "[/b]")),
+                "--max-memory": mix(("8", "0.5", "1e-9"), NUMBERS),
                 "--csv": output_path(out), "--plot": output_path(out), "--force": None,
                 **json_flag})
         if cmd == "margins":
@@ -389,7 +390,7 @@ def arguments(cmd: str, files: dict[str, Path], out: Path) -> Callable[[st.DrawF
                                                         "no/such", "rep")).map(
                                   lambda n: n if not n.strip() else str(out / n)),
                               "--force": None, "--model": model, "--fail": fail_spec(),
-                              "--loop": loop})
+                              "--loop": loop, "--svg": None})
 
     return build
 

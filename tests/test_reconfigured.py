@@ -94,15 +94,23 @@ def test_study_with_xis_and_loop_margins() -> None:
     assert "gain_margin_rudder" in c.row()
 
 
-def test_coverage_with_law_agrees_with_reconfigured_loop() -> None:
-    cov = aeroftc.coverage(AC, 1, eps_max_rel=0.25,
-                           closed_loop=aeroftc.closed_loop_check(LAW))
+def test_coverage_with_a_controller_agrees_with_reconfigured_loop() -> None:
+    cov = aeroftc.coverage(AC, 1, eps_max_rel=0.25, controller=LAW)
     i = cov.index("aileron_left")
     e = cov.entry(i)
     loop = reconfigured_loop(AC, LAW, cov.H[i], failed="aileron_left")
     assert e.stable is True
     assert e.disk_margin == pytest.approx(disk_margins(loop).multiloop.alpha, rel=1e-12)
+    assert e.stable == bool(np.all(aeroftc.closed_loop_poles(loop).real < 0))
     assert cov.entry(cov.index("rudder")).stable is None          # not compensable
+    # the hook gives the same table: controller=c is closed_loop=closed_loop_check(c)
+    seen: list[tuple[int, int]] = []
+    hook = aeroftc.coverage(AC, 1, eps_max_rel=0.25, closed_loop=aeroftc.closed_loop_check(LAW),
+                            progress=lambda d, t: seen.append((d, t)))
+    assert list(hook.stable) == list(cov.stable)
+    np.testing.assert_array_equal(hook.disk_margin, cov.disk_margin)
+    n_comp = int(np.sum(cov.selected_xi >= 0))
+    assert seen == [(8, 8)] + [(k, n_comp) for k in range(1, n_comp + 1)]   # sets, then loops
 
 
 def test_bad_input() -> None:
@@ -114,6 +122,12 @@ def test_bad_input() -> None:
         aeroftc.coverage(AC, 1, closed_loop="pid")  # type: ignore[arg-type]
     with pytest.raises(ReconfigurationError, match="Aircraft"):
         aeroftc.coverage(AC.B, 1, closed_loop=aeroftc.closed_loop_check(LAW))
+    with pytest.raises(ReconfigurationError, match="with controller="):
+        aeroftc.coverage(AC.B, 1, controller=LAW)
+    with pytest.raises(ReconfigurationError, match="not both"):
+        aeroftc.coverage(AC, 1, controller=LAW, closed_loop=aeroftc.closed_loop_check(LAW))
+    with pytest.raises(TypeError, match="controller must be an aeroftc.Controller"):
+        aeroftc.coverage(AC, 1, controller=np.eye(3))  # type: ignore[arg-type]
     with pytest.raises(LoopError, match="Controller"):
         aeroftc.closed_loop_check("pid")  # type: ignore[arg-type]
 

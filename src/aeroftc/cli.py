@@ -6,6 +6,7 @@ traceback) and 3 on an unexpected internal error (one line on stderr).
 
 from __future__ import annotations
 
+import contextlib
 import functools
 import json
 import math
@@ -411,6 +412,8 @@ def demo_cmd(
         "--loop", help="Loop file (TOML) for the stability sections; default with the "
         "built-in airliner: paper 2's lateral loop. Without it, a --model report skips "
         "them.")] = None,
+    svg: Annotated[bool, typer.Option("--svg", help="Also write every figure as SVG beside "
+                                      "its PNG (about 40 % more time).")] = False,
 ) -> None:
     """Run everything on one aircraft and write a readable report beside the papers' numbers."""
     from .report import SECTIONS, build_report, check_output_dir, write_report
@@ -448,7 +451,7 @@ def demo_cmd(
             task = progress.add_task("starting…", total=len(SECTIONS) + 1)
             report = build_report(ac, failed, lp, on_step=on_step)
             progress.update(task, description="writing the report…")
-            files = write_report(report, out, overwrite=force)
+            files = write_report(report, out, overwrite=force, svg=svg)
             progress.advance(task)
             progress.update(task, description="done")
     except KeyboardInterrupt:
@@ -840,6 +843,9 @@ def coverage_cmd(
                                               "of single and double failures.")] = None,
     value: Annotated[str, typer.Option("--value", help="Heat-map colour: worst_ratio, mu or "
                                        "eps.")] = "worst_ratio",
+    max_memory: Annotated[float | None, typer.Option(
+        "--max-memory", help="Refuse a run whose estimated memory exceeds this many GiB "
+        "(default 4; the estimate is printed with the refusal).")] = None,
     force: Annotated[bool, typer.Option("--overwrite", "--force",
                                         help="Replace existing --csv / --plot files.")] = False,
     json_out: JsonOpt = False,
@@ -850,32 +856,39 @@ def coverage_cmd(
     refuse_existing(force, csv=csv_out, plot=plot)
     if value not in ("worst_ratio", "mu", "eps"):
         raise fail(f"--value {value!r}; expected worst_ratio, mu or eps")
+    if max_memory is not None and not (0 < max_memory < 2.0**40):
+        raise fail(f"--max-memory {max_memory!r}; expected a positive number of GiB (e.g. 8)")
     ac = load_aircraft(model)
-    law = None
+    controller = None
     if with_law:
-        from .reconfigured import airliner_controller, closed_loop_check
+        from .reconfigured import airliner_controller
 
         try:
-            law = closed_loop_check(airliner_controller(ac))
+            controller = airliner_controller(ac)
         except AeroftcError as exc:
             raise fail(f"--with-controller: {exc}. --with-controller closes the built-in "
                        "airliner's controller, so the model needs the airliner's outputs and "
                        "surface names; run coverage without --with-controller, or close your "
-                       "own in Python with aeroftc.coverage(model, k, closed_loop="
-                       "aeroftc.closed_loop_check(aeroftc.Controller(...)))") from None
-    if law is None:
+                       "own in Python with aeroftc.coverage(model, k, "
+                       "controller=aeroftc.Controller(...))") from None
+    # a bar on a terminal only (rich's transient bar leaves a blank line on a pipe)
+    progress = make_progress(stderr, transient=True) if stderr.is_terminal else None
+    with progress or contextlib.nullcontext():
+        task = None if progress is None else progress.add_task("reconfiguring the failure sets",
+                                                               total=None)
+        loops = []
+
+        def step(done: int, total: int) -> None:
+            if progress is None:
+                return
+            progress.update(task, completed=done, total=total)
+            if controller is not None and not loops and done == total:   # then the loops
+                loops.append(True)
+                progress.update(task, description="closing the loops", completed=0, total=None)
+
         cov = coverage(ac, max_failures, mu_max=mu_max, eps_max=eps_max,
-                       eps_max_rel=eps_max_rel)
-    else:
-        progress = make_progress(stderr, transient=True)
-        with progress:
-            task = progress.add_task("closing the loops", total=None)
-
-            def step(done: int, total: int) -> None:
-                progress.update(task, completed=done, total=total)
-
-            cov = coverage(ac, max_failures, mu_max=mu_max, eps_max=eps_max,
-                           eps_max_rel=eps_max_rel, closed_loop=law, progress=step)
+                       eps_max_rel=eps_max_rel, controller=controller, progress=step,
+                       max_memory=None if max_memory is None else max_memory * 2**30)
     written: dict[str, str] = {}
     if csv_out is not None:
         cov.to_csv(csv_out, overwrite=force)
@@ -892,7 +905,7 @@ def coverage_cmd(
     table = Table(box=box.SIMPLE_HEAD, title=f"{ac.name}: {len(cov)} failure sets "
                   f"(up to {cov.max_failures} surfaces), μ_max = {cov.mu_max:.4g}")
     cols = ["failed", "rank", "ξ", "μ", "ε", "need/lim", "in lims"]
-    if law is not None:
+    if controller is not None:
         cols += ["stable", "α disk"]
     cols.append("note")
     for c in cols:
@@ -903,7 +916,7 @@ def coverage_cmd(
                "—" if e.selected_xi is None else str(e.selected_xi), fmt(e.mu, 4),
                fmt(e.eps, 3), fmt(e.worst_case_ratio, 3),
                "—" if e.within_limits is None else ("yes" if e.within_limits else "no")]
-        if law is not None:
+        if controller is not None:
             row += ["—" if e.stable is None else ("yes" if e.stable else "NO"),
                     fmt(e.disk_margin, 3)]
         row.append("" if e.compensable else _short_reason(e.reason))
@@ -912,7 +925,7 @@ def coverage_cmd(
     s = cov.summary()
     parts = [f"{k} failed: {s[f'{k}_compensable']}/{s[f'{k}_sets']} compensable, "
              f"{s[f'{k}_within_limits']} within limits"
-             + (f", {s[f'{k}_stable']} stable" if law is not None else "")
+             + (f", {s[f'{k}_stable']} stable" if controller is not None else "")
              for k in range(1, cov.max_failures + 1)]
     stdout.print("; ".join(parts), highlight=False)
     for key, path in written.items():

@@ -5,7 +5,7 @@ answers the questions paper 1 leaves open for a single failure: what is the
 rank of ``B_f``, which law of the family (eq. 28) is selected, or why is the
 failure *not compensable*; its power ``μ`` (eq. 26) and error ``ε`` (eq. 27,
 the true residual ``‖B − B_f H‖_F``); the exact worst-case deflection ratio over
-the command envelope; and, when a control law is given, whether the
+the command envelope; and, when a feedback controller is given, whether the
 reconfigured closed loop is stable and how large its disk margins are.
 
 The results are the same as :func:`aeroftc.reconfigure` called on each failure
@@ -37,8 +37,9 @@ import numpy as np
 
 from ._io import write_atomic
 from ._results import result
-from ._validation import nonnegative
-from .errors import ReconfigurationError
+from ._validation import nonnegative, real_number
+from .controller import Controller
+from .errors import ReconfigurationError, type_error
 from .model import Aircraft
 from .reconfiguration import (
     DUPLICATE_RTOL,
@@ -421,11 +422,11 @@ def coverage_memory(n_sets: int, m: int, n: int, *, limits: bool = True) -> int:
 def _memory_limit(max_memory: float | None) -> float:
     if max_memory is None:
         return float(DEFAULT_MAX_MEMORY)
-    if isinstance(max_memory, bool) or not isinstance(max_memory, int | float | np.number) \
-            or not float(max_memory) > 0:
+    v = real_number(max_memory, "max_memory", error=ReconfigurationError, finite=False)
+    if not v > 0:
         raise ReconfigurationError(f"max_memory is {max_memory!r}; expected a positive number "
                                    "of bytes")
-    return float(max_memory)
+    return v
 
 
 def _coverage_chunk(B: np.ndarray, mask: np.ndarray, rank_tol: float | None, mu_lim: float,
@@ -578,6 +579,7 @@ def coverage(
     rank_tol: float | None = None,
     envelope: object = None,
     limits: tuple[object, object] | None = None,
+    controller: Controller | None = None,
     closed_loop: Callable[[Aircraft, np.ndarray, np.ndarray], tuple[bool, float]] | None = None,
     progress: Callable[[int, int], None] | None = None,
     max_memory: float | None = None,
@@ -601,17 +603,20 @@ def coverage(
         effectiveness lost: ``ε = ‖ΔB‖_F`` means nothing was recovered).  Set
         ``s`` then uses ``eps_max = eps_max_rel · ‖ΔB_s‖_F`` (combined with
         ``eps_max`` by the minimum when both are given).
+    controller : aeroftc.Controller, optional
+        Close the loop of every compensable set with this feedback controller: the
+        reconfigured aircraft (plant ``B_f H`` with the set's selected ``H``,
+        :func:`aeroftc.reconfigured_loop`) closed by ``controller``, its nominal stability
+        and multiloop input disk margin ``α`` (:func:`aeroftc.disk_margins`) fill
+        ``stable`` and ``disk_margin`` (about a second per set: use ``progress``).  E.g.
+        ``controller=aeroftc.airliner_controller()``.
     closed_loop : callable(model, H, effectiveness) -> (stable, disk_margin), optional
-        The closed-loop check of every compensable set (its selected ``H`` and the
-        effectiveness vector of the set), e.g.
-        ``aeroftc.closed_loop_check(aeroftc.airliner_controller())``: the reconfigured
-        aircraft (plant ``B_f H``, :func:`aeroftc.reconfigured_loop`) closed by the
-        controller, its stability and multiloop input disk margin (about a second per
-        set: use ``progress``).  A hook, so that coverage does not import the loop
-        analysis that stands later in the data flow.
+        Any other closed-loop check instead (``controller=c`` is
+        ``closed_loop=aeroftc.closed_loop_check(c)``); called with each compensable set's
+        selected ``H`` and the set's effectiveness vector.  Give one of the two.
     progress : callable(done, total), optional
-        Called as the closed-loop evaluations proceed (with ``closed_loop``), or else after each
-        chunk of failure sets (``done`` sets of ``total``).
+        Called after each chunk of failure sets (``done`` sets of ``total``), then, with a
+        closed-loop check, as its evaluations proceed (``done`` of the compensable sets).
     max_memory : float, optional
         Refuse (``ReconfigurationError``, before allocating) a run whose estimated memory
         (:func:`coverage_memory`) exceeds this many bytes; default
@@ -658,7 +663,7 @@ def coverage(
             f"coverage of {S:,} failure sets of {n} surfaces ({m} states) needs about "
             f"{need / 2**30:.2f} GiB (the results of every set: S x (n^2 + 7 min(m, n)) "
             f"numbers), more than max_memory={limit / 2**30:.2f} GiB; reduce max_failures "
-            f"(aeroftc coverage --max-failures) or raise max_memory")
+            f"(aeroftc coverage --max-failures) or raise max_memory (--max-memory, in GiB)")
     mask = _failure_masks(n, kmax)                       # (S, n)
     r = np.empty(S, dtype=int)
     s = np.empty((S, p))
@@ -681,19 +686,31 @@ def coverage(
                         out=(r[a:b], s[a:b], mu[a:b], eps[a:b], admissible[a:b],
                              duplicate[a:b], ratio[a:b], inside[a:b], selected[a:b],
                              Hsel[a:b], eps_set[a:b]))
-        if progress is not None and closed_loop is None:
+        if progress is not None:
             progress(b, S)
 
     stable = np.full(S, None, dtype=object)
     dmarg = np.full(S, np.nan)
+    if controller is not None:
+        if closed_loop is not None:
+            raise ReconfigurationError("give controller= or closed_loop=, not both "
+                                       "(controller=c is closed_loop=closed_loop_check(c))")
+        if not isinstance(controller, Controller):
+            raise type_error(ReconfigurationError)(
+                f"controller must be an aeroftc.Controller (e.g. aeroftc.airliner_controller()); "
+                f"got {type(controller).__name__}")
+        from .reconfigured import closed_loop_check  # here: the loop analysis costs ~0.3 s
+
+        closed_loop = closed_loop_check(controller)
     if closed_loop is not None:
         if not isinstance(model, Aircraft):
+            how = "controller" if controller is not None else "closed_loop"
             raise ReconfigurationError("a closed-loop check needs the aircraft's dynamics; pass "
-                                       "an Aircraft, not a bare B, with closed_loop=")
+                                       f"an Aircraft, not a bare B, with {how}=")
         if not callable(closed_loop):
             raise ReconfigurationError(
                 f"closed_loop must be a callable (model, H, effectiveness) -> (stable, "
-                f"disk_margin), e.g. aeroftc.closed_loop_check(aeroftc.airliner_controller()); "
+                f"disk_margin) (or pass controller=aeroftc.airliner_controller()); "
                 f"got {type(closed_loop).__name__}")
         todo = np.flatnonzero(selected >= 0)
         for done, i in enumerate(todo, start=1):

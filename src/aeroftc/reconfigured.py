@@ -307,7 +307,7 @@ class ReconfiguredCase:
 
 def closed_loop_check(controller: Controller) -> Callable[[Aircraft, np.ndarray, np.ndarray],
                                                            tuple[bool, float]]:
-    """The closed-loop check of :func:`aeroftc.coverage` (and the envelope sweeps).
+    """The closed-loop check of :func:`aeroftc.coverage` ``(controller=)`` and the envelope sweeps.
 
     Returns ``check(model, H, effectiveness) -> (stable, disk_margin)``: the
     reconfigured aircraft :func:`reconfigured_loop` ``(model, controller, H,
@@ -319,6 +319,7 @@ def closed_loop_check(controller: Controller) -> Callable[[Aircraft, np.ndarray,
     >>> import aeroftc
     >>> check = closed_loop_check(airliner_controller())
     >>> cov = aeroftc.coverage(aeroftc.airliner(), 1, closed_loop=check)  # doctest: +SKIP
+    >>> # the same as aeroftc.coverage(aeroftc.airliner(), 1, controller=airliner_controller())
     """
     if not isinstance(controller, Controller):
         raise LoopError(f"controller must be an aeroftc Controller (see "
