@@ -171,8 +171,8 @@ def test_packaged_loop_file_is_the_coupled_example() -> None:
     path = Path(aeroftc.__file__).parent / "data" / "lateral_loop_coupled.toml"
     back = aeroftc.load_loop(path)
     w = np.logspace(-3, 3, 40)
-    np.testing.assert_allclose(back.frequency_response(w), lateral_example().frequency_response(w),
-                               rtol=1e-14)
+    np.testing.assert_allclose(back.frequency_response_array(w),
+                               lateral_example().frequency_response_array(w), rtol=1e-14)
     assert back.controller.n_states == 4 and back.channel_names == ("rudder", "aileron")
 
 
@@ -184,7 +184,7 @@ def test_margin_boundary_points_zero_the_return_difference() -> None:
     pts = md.boundary()
     assert pts.shape == (2, 2)
     for (ka, kr), w in zip(pts, md.gain_margin_frequency, strict=True):
-        L = lateral_example(kr, ka).frequency_response([w])[:, :, 0]
+        L = lateral_example(kr, ka).frequency_response_array([w])[:, :, 0]
         assert abs(np.linalg.det(np.eye(2) + L)) < 1e-9 * max(1.0, np.abs(L).max() ** 2)
 
 

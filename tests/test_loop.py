@@ -39,9 +39,9 @@ def test_frequency_response_is_delay_K_P_by_python_control() -> None:
     loop = Loop(P, K, delay=tau)
     Pw, Kw = _pc(P, W), _pc(K, W)
     ref = np.einsum("ipN,pjN->ijN", Kw, Pw) * np.exp(-1j * np.outer(tau, W))[:, None, :]
-    assert np.allclose(loop.frequency_response(W), ref, rtol=1e-10, atol=1e-13)
+    assert np.allclose(loop.frequency_response_array(W), ref, rtol=1e-10, atol=1e-13)
     refo = np.einsum("imN,mjN->ijN", Pw, Kw * np.exp(-1j * np.outer(tau, W))[:, None, :])
-    assert np.allclose(loop.output_frequency_response(W), refo, rtol=1e-10, atol=1e-13)
+    assert np.allclose(loop.output_frequency_response_array(W), refo, rtol=1e-10, atol=1e-13)
     assert loop.n_channels == 2 and loop.n_outputs == 3 and not loop.is_discrete
     assert loop.delay.tolist() == tau.tolist()
 
@@ -49,9 +49,9 @@ def test_frequency_response_is_delay_K_P_by_python_control() -> None:
 def test_with_gains_scales_rows_and_composes() -> None:
     P, K = _two_by_three()
     loop = Loop(P, K, names=["a", "b"])
-    L = loop.frequency_response(W)
+    L = loop.frequency_response_array(W)
     g = loop.with_gains([2.0, -0.5])
-    assert np.allclose(g.frequency_response(W), np.array([2.0, -0.5])[:, None, None] * L)
+    assert np.allclose(g.frequency_response_array(W), np.array([2.0, -0.5])[:, None, None] * L)
     g2 = g.with_gains(3.0, channels="b")
     assert g2.gains.tolist() == [2.0, -1.5]
     assert loop.gains.tolist() == [1.0, 1.0]  # immutable
@@ -64,13 +64,13 @@ def test_with_gains_scales_rows_and_composes() -> None:
 def test_state_space_matches_frequency_response_without_and_with_delay() -> None:
     P, K = _two_by_three()
     loop = Loop(P, K, gains=[1.5, 0.7])
-    assert np.allclose(frequency_response_array(loop.state_space(), W), loop.frequency_response(W),
-                       rtol=1e-9, atol=1e-12)
+    assert np.allclose(frequency_response_array(loop.state_space(), W),
+                       loop.frequency_response_array(W), rtol=1e-9, atol=1e-12)
     d = Loop(P, K, delay=0.01)
     # Padé of order 8 for a 10 ms delay is exact to ~1e-14 below 100 rad/s (ωτ <= 1); what
     # remains is rounding in the 22-state realisation (‖A‖ ~ 1e4 from the Padé block): 1e-6
     assert np.allclose(frequency_response_array(d.state_space(pade_order=8), W),
-                       d.frequency_response(W), rtol=1e-6, atol=1e-8)
+                       d.frequency_response_array(W), rtol=1e-6, atol=1e-8)
 
 
 def test_open_loop_poles_are_those_of_P_and_K() -> None:
@@ -89,7 +89,7 @@ def test_discrete_loop_plant_is_sampled_with_delay() -> None:
     w = np.linspace(0.01, math.pi / 0.1, 50)
     z = np.exp(1j * w * 0.1)
     ref = _pc(Kd, w)[0, 0] * _pc(Pd, w)[0, 0] * z ** -2
-    assert np.allclose(loop.frequency_response(w)[0, 0], ref, rtol=1e-10)
+    assert np.allclose(loop.frequency_response_array(w)[0, 0], ref, rtol=1e-10)
     # two delay states at z = 0 among the open-loop poles
     assert np.sum(np.abs(loop.open_loop_poles()) < 1e-12) == 2
 
@@ -168,10 +168,11 @@ def test_load_save_roundtrip(tmp_path: Path) -> None:
     save_loop(loop, path, source="test")
     back = load_loop(path)
     assert back.channel_names == loop.channel_names
-    assert np.allclose(back.frequency_response(W), loop.frequency_response(W), rtol=1e-14)
+    assert np.allclose(back.frequency_response_array(W), loop.frequency_response_array(W),
+                       rtol=1e-14)
     packaged = load_loop(Path(aeroftc.__file__).parent / "data" / "lateral_loop.toml")
-    assert np.allclose(packaged.frequency_response(W),
-                       lateral_example(coupled=False).frequency_response(W), rtol=1e-14)
+    assert np.allclose(packaged.frequency_response_array(W),
+                       lateral_example(coupled=False).frequency_response_array(W), rtol=1e-14)
 
 
 def test_loop_file_variants_and_errors(tmp_path: Path) -> None:
@@ -204,5 +205,18 @@ def test_loop_file_variants_and_errors(tmp_path: Path) -> None:
 def test_repr_and_static_loop() -> None:
     loop = Loop(np.eye(2) * 0.5, np.eye(2))
     assert "2 channels" in repr(loop)
-    assert math.isclose(loop.frequency_response([1.0])[0, 0, 0].real, 0.5)
+    assert math.isclose(loop.frequency_response_array([1.0])[0, 0, 0].real, 0.5)
     assert isinstance(loop.plant, StateSpaceData)
+
+
+def test_old_frequency_response_names_warn_and_agree() -> None:
+    """``Loop.frequency_response`` → ``frequency_response_array`` (an ndarray; python-control's
+    ``frequency_response`` is a FrequencyResponseData): the old names still answer, warning."""
+    loop = lateral_example()
+    w = np.logspace(-2, 2, 7)
+    with pytest.warns(DeprecationWarning, match="renamed Loop.frequency_response_array"):
+        old = loop.frequency_response(w)
+    np.testing.assert_array_equal(old, loop.frequency_response_array(w))
+    with pytest.warns(DeprecationWarning, match="output_frequency_response_array"):
+        old = loop.output_frequency_response(w)
+    np.testing.assert_array_equal(old, loop.output_frequency_response_array(w))

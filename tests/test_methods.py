@@ -240,8 +240,8 @@ def test_spinning_satellite_skogestad_postlethwaite_3_7_1() -> None:
     Amin = np.array([[0.0, a], [-a, 0.0]])
     sat = StateSpaceData(Amin, np.eye(2), np.array([[1.0, a], [-a, 1.0]]), np.zeros((2, 2)))
     w = np.logspace(-1, 2, 30)
-    assert np.allclose(Loop(sat, np.eye(2)).frequency_response(w),
-                       loop.frequency_response(w), rtol=1e-9, atol=1e-12)
+    assert np.allclose(Loop(sat, np.eye(2)).frequency_response_array(w),
+                       loop.frequency_response_array(w), rtol=1e-9, atol=1e-12)
     nominal = Loop(sat, np.eye(2))
     bad = nominal.with_gains([1.1, 0.9])
     for method in METHODS:
@@ -288,7 +288,7 @@ def test_eq_12_and_eq_4_with_corrected_sign() -> None:
     P, K = control.rss(4, 3, 2), control.rss(2, 2, 3)
     loop = Loop(P, K, delay=[0.05, 0.1])
     w = np.logspace(-2, 2, 40)
-    L = loop.frequency_response(w)
+    L = loop.frequency_response_array(w)
     det = L[0, 0] * L[1, 1] - L[0, 1] * L[1, 0] + L[0, 0] + L[1, 1] + 1.0
     rd = return_difference(loop, w)
     assert np.allclose(rd.det, det, rtol=1e-12)
@@ -375,7 +375,7 @@ def test_characteristic_loci_are_tracked_without_swaps() -> None:
     # loci equal numpy's eigenvalues as sets on a random MIMO loop
     loop = Loop(control.rss(5, 3, 3), control.rss(2, 3, 3))
     cl = characteristic_loci(loop, np.logspace(-1, 1, 20))
-    L = loop.frequency_response(cl.omega)
+    L = loop.frequency_response_array(cl.omega)
     for k in range(cl.omega.size):
         ref = np.sort_complex(np.linalg.eigvals(L[:, :, k]))
         assert np.allclose(np.sort_complex(cl.loci[:, k]), ref, rtol=1e-9, atol=1e-12)

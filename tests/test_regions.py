@@ -183,7 +183,7 @@ def test_boundary_points_are_closed_loop_poles_on_the_axis(lateral) -> None:
             x, y, w = c.k1[idx], c.k2[idx], c.omega[idx]
             lk = loop.with_gains([x, y])
             # exact delays: det(I + L_k(jω)) = 0
-            Lw = lk.frequency_response([w])[:, :, 0]
+            Lw = lk.frequency_response_array([w])[:, :, 0]
             scale = np.prod(1 + np.abs(Lw).sum(axis=1))
             assert abs(np.linalg.det(np.eye(2) + Lw)) < 1e-6 * scale
             # and a closed-loop pole (delays by Padé, order 8) sits at ±jω
@@ -612,7 +612,7 @@ def test_undamped_mode_with_continuous_delays_is_exact() -> None:
         for x, y, w in zip(c.k1[::5], c.k2[::5], c.omega[::5], strict=True):
             if abs(w - 2.0) < 1e-3:                     # L(jω) itself is infinite at ω₀
                 continue
-            L = lp.with_gains([x, y]).frequency_response([w])[:, :, 0]
+            L = lp.with_gains([x, y]).frequency_response_array([w])[:, :, 0]
             assert abs(np.linalg.det(np.eye(2) + L)) <= 1e-9 * (1 + np.abs(L).max()) ** 2
             checked += 1
     assert checked >= 10

@@ -216,7 +216,7 @@ def test_pade_orders_that_disagree_make_the_ground_truth_uncertain() -> None:
     ch = loop_margins(loop)[0]
     j = int(np.argmin(ch.gain_margins))
     k_exact, w_c = float(ch.gain_margins[j]), float(ch.phase_crossings[j])
-    lw = complex(loop.frequency_response(np.array([w_c]))[0, 0, 0])
+    lw = complex(loop.frequency_response_array(np.array([w_c]))[0, 0, 0])
     assert abs(k_exact * lw + 1.0) < 1e-9
     assert classify(mid, "return_difference").verdict == (
         "stable" if k < k_exact else "unstable")

@@ -44,6 +44,7 @@ from __future__ import annotations
 import math
 import os
 import tomllib
+import warnings
 from collections.abc import Sequence
 from importlib import resources
 from pathlib import Path
@@ -108,6 +109,12 @@ def _frozen(a: object, dtype: type = float) -> np.ndarray:
     return arr
 
 
+def _renamed(old: str, new: str) -> None:
+    warnings.warn(f"Loop.{old} is renamed Loop.{new} (it returns an ndarray; python-control's "
+                  f"frequency_response returns a FrequencyResponseData); the old name will be "
+                  f"removed", DeprecationWarning, stacklevel=3)
+
+
 class Loop:
     """A multi-loop feedback system ``u = −K y`` broken at the plant inputs.
 
@@ -145,7 +152,7 @@ class Loop:
     >>> loop = Loop(control.tf([1.0], [1.0, 1.0]), 2.0)
     >>> loop.n_channels, loop.n_outputs, loop.is_discrete
     (1, 1, False)
-    >>> complex(loop.frequency_response([0.0])[0, 0, 0])
+    >>> complex(loop.frequency_response_array([0.0])[0, 0, 0])
     (2+0j)
     """
 
@@ -357,17 +364,29 @@ class Loop:
         raise LoopError(f"channel {c!r}: expected a channel name or index")
 
     # -- frequency responses ------------------------------------------------
-    def frequency_response(self, omega: object) -> np.ndarray:
-        """``L(jω) = diag(k e^{−jωτ}) K(jω) P(jω)``, shape (m, m, N) (input cut).
+    def frequency_response_array(self, omega: object) -> np.ndarray:
+        """``L(jω) = diag(k e^{−jωτ}) K(jω) P(jω)``, a complex ndarray of shape (m, m, N)
+        (input cut).
 
         Exact delays (no Padé).  Discrete loops: ``z = e^{jωT₀}`` with the
-        exactly sampled plant.
+        exactly sampled plant.  An ndarray, as :func:`aeroftc.frequency_response_array`
+        (python-control's ``frequency_response`` returns a ``FrequencyResponseData``).
         """
         return self.transfer_at(1j * _omega(omega), at="input")
 
-    def output_frequency_response(self, omega: object) -> np.ndarray:
+    def output_frequency_response_array(self, omega: object) -> np.ndarray:
         """``P(jω) diag(k e^{−jωτ}) K(jω)``, shape (p, p, N) (output / state cut)."""
         return self.transfer_at(1j * _omega(omega), at="output")
+
+    def frequency_response(self, omega: object) -> np.ndarray:
+        """Deprecated name of :meth:`frequency_response_array` (a DeprecationWarning)."""
+        _renamed("frequency_response", "frequency_response_array")
+        return self.frequency_response_array(omega)
+
+    def output_frequency_response(self, omega: object) -> np.ndarray:
+        """Deprecated name of :meth:`output_frequency_response_array` (a DeprecationWarning)."""
+        _renamed("output_frequency_response", "output_frequency_response_array")
+        return self.output_frequency_response_array(omega)
 
     def transfer_at(self, s: object, *, at: str = "input") -> np.ndarray:
         """The loop transfer matrix at complex s-plane points (Nyquist contours).

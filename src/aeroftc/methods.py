@@ -955,7 +955,7 @@ def _user_omega(omega: object, loop: Loop) -> np.ndarray:
 
 
 def _det_on(loop: Loop, w: np.ndarray) -> np.ndarray:
-    L = np.moveaxis(loop.frequency_response(w), 2, 0)
+    L = np.moveaxis(loop.frequency_response_array(w), 2, 0)
     with np.errstate(all="ignore"):
         return _safe_det(np.eye(loop.n_channels) + L)
 
@@ -1670,7 +1670,7 @@ def _locus_crossings(loop: Loop, wa: np.ndarray, wb: np.ndarray, la: np.ndarray,
     wa, wb, la, lb = wa.copy(), wb.copy(), la.copy(), lb.copy()
     for _ in range(55):
         wm = 0.5 * (wa + wb)
-        E = _eig_stack(loop.frequency_response(wm))  # (K, m)
+        E = _eig_stack(loop.frequency_response_array(wm))  # (K, m)
         guess = 0.5 * (la + lb)
         j = np.argmin(np.abs(E - guess[:, None]), axis=1)
         lm = E[np.arange(wm.size), j]
@@ -1753,7 +1753,7 @@ def characteristic_loci(loop: Loop, omega: object = None) -> CharacteristicLoci:
         w_out, loci = w_auto, Eax.T
     else:
         w_out = _user_omega(omega, loop)
-        Eu = _track(_eig_stack(loop.frequency_response(w_out)))
+        Eu = _track(_eig_stack(loop.frequency_response_array(w_out)))
         loci = Eu.T
         d = np.abs(np.diff(Eu, axis=0))
         if Eu.shape[0] > 1 and np.nanmax(d / (1.0 + np.abs(Eu[:-1]))) > 0.5:
@@ -1920,8 +1920,8 @@ def output_cut(loop: Loop, omega: object = None) -> OutputCut:
         Lo = Lo_c[:, :, ax]
     else:
         w = _user_omega(omega, loop)
-        Li = loop.frequency_response(w)
-        Lo = loop.output_frequency_response(w)
+        Li = loop.frequency_response_array(w)
+        Lo = loop.output_frequency_response_array(w)
     Ei = _eig_stack(Li)  # (N, m)
     Eo = _eig_stack(Lo)  # (N, p)
     big, small = (Eo, Ei) if p >= m else (Ei, Eo)

@@ -628,7 +628,7 @@ class _LoopView:
 
     def fr(self, omega: np.ndarray) -> np.ndarray:
         with np.errstate(all="ignore"):
-            return np.asarray(self.loop.frequency_response(np.asarray(omega, dtype=float)),
+            return np.asarray(self.loop.frequency_response_array(np.asarray(omega, dtype=float)),
                               dtype=complex)
 
 
@@ -2033,8 +2033,8 @@ def state_cut_reading(loop: Any) -> StateCutReading:
     m, p = loop.n_channels, loop.n_outputs
     oc = output_cut(loop)
     w = np.asarray(oc.omega, dtype=float)
-    Lo = np.moveaxis(loop.output_frequency_response(w), 2, 0)   # (N, p, p)
-    Li = np.moveaxis(loop.frequency_response(w), 2, 0)          # (N, m, m)
+    Lo = np.moveaxis(loop.output_frequency_response_array(w), 2, 0)  # (N, p, p)
+    Li = np.moveaxis(loop.frequency_response_array(w), 2, 0)         # (N, m, m)
     with np.errstate(all="ignore"):
         sv = np.linalg.svd(Lo, compute_uv=False)
     extra = max(p - m, 0)
