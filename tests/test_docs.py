@@ -99,6 +99,42 @@ def test_module_all_lists_only_public_names() -> None:
                 assert (obj.__doc__ or "").strip(), f"{mod_name}.{name} has no docstring"
 
 
+#: Internals that stay importable (tests, benchmarks, the CLI use them) but are not public: not
+#: in their module's ``__all__`` nor on docs/api.md (issue 13).
+INTERNAL = {
+    "reconfiguration": ("worst_case_many", "resolve_problem", "resolve_envelope"),
+    "simulation": ("resolve_law",),
+    "lti": ("as_state_space", "evaluate", "pade_delay", "sample_delay", "zoh_discretize",
+            "series", "block_diagonal", "static_gain"),
+    "plots": ("new_figure",),
+}
+
+
+def test_internal_helpers_are_not_public() -> None:
+    import importlib
+
+    api = (ROOT / "docs" / "api.md").read_text(encoding="utf-8")
+    for mod_name, names in INTERNAL.items():
+        mod = importlib.import_module(f"aeroftc.{mod_name}")
+        for name in names:
+            assert hasattr(mod, name), f"{mod_name}.{name}"
+            assert name not in mod.__all__, f"{mod_name}.{name} is internal"
+            assert f"{mod_name}.{name}" not in api and f"aeroftc.{name}" not in api
+
+
+def test_report_face_is_its_all_and_the_replaceable_steps() -> None:
+    """``aeroftc.report`` holds its ``__all__`` and the three steps the build looks up there at
+    run time (so that a test or a user can replace them) — no other helper re-exported."""
+    import types
+
+    import aeroftc.report as face
+
+    names = {n for n, v in vars(face).items()
+             if not n.startswith("__") and n != "annotations"
+             and not isinstance(v, types.ModuleType)}
+    assert names == set(face.__all__) | {"_figure_bytes", "_render_pngs", "_wait_child"}
+
+
 def test_api_page_lists_the_whole_public_api() -> None:
     """docs/api.md names every ``aeroftc.__all__`` entry, and every ``aeroftc.X`` it names
     exists (a dotted path resolved through the package's modules)."""

@@ -23,6 +23,7 @@ import aeroftc
 from aeroftc import _io
 from aeroftc import report as report_mod
 from aeroftc.model import load_model, model_from_dict, save_model
+from aeroftc.report._write import check_output_dir
 
 pytestmark = pytest.mark.skipif(not hasattr(os, "fork"), reason="needs fork and SIGKILL")
 
@@ -86,7 +87,7 @@ def test_sigkill_during_report_rewrite(tmp_path: Path, small_report: report_mod.
         left_behind += bool(others)
         if mode == "exchange":
             assert snapshot(out) == reference, "the report path must be complete at any kill"
-        report_mod.check_output_dir(out, overwrite=True)     # what the next run does first
+        check_output_dir(out, overwrite=True)     # what the next run does first
         assert snapshot(out) == reference
         assert sorted(p.name for p in tmp_path.iterdir()) == ["r"], others
         json.loads((out / "report.json").read_text())
@@ -106,7 +107,7 @@ def test_kill_between_the_fallback_renames_is_recovered(tmp_path: Path,
     stage = tmp_path / f".r.aeroftc-tmp-{pid}-def"
     stage.mkdir()
     (stage / "index.html").write_text("<html>half")
-    report_mod.check_output_dir(out, overwrite=True)
+    check_output_dir(out, overwrite=True)
     assert snapshot(out) == reference
     assert sorted(p.name for p in tmp_path.iterdir()) == ["r"]
 
@@ -214,5 +215,5 @@ def test_sigkill_during_demo_force(tmp_path: Path) -> None:
         assert set(snapshot(out)) == reference           # complete, without any recovery
         json.loads((out / "report.json").read_text())
         assert (out / "index.html").read_text().rstrip().endswith("</html>")
-    report_mod.check_output_dir(out, overwrite=True)
+    check_output_dir(out, overwrite=True)
     assert sorted(x.name for x in tmp_path.iterdir()) == ["r"]

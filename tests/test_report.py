@@ -29,6 +29,10 @@ from typer.testing import CliRunner
 import aeroftc
 from aeroftc import report as report_mod
 from aeroftc.cli import app
+from aeroftc.report._sections import envelope as sec_envelope
+from aeroftc.report._sections import jsbsim as sec_jsbsim
+from aeroftc.report._sections import region as sec_region
+from aeroftc.report._sections import simulation as sec_simulation
 
 RTOL = 1e-12
 ATOL = 1e-14
@@ -152,7 +156,7 @@ def check_simulation(data: dict[str, Any]) -> int:
 
     ac = aeroftc.airliner()
     spec = "stabilizer:step:-7.5@1"
-    assert report_mod.SIMULATION_COMMAND == spec
+    assert sec_simulation.SIMULATION_COMMAND == spec
     runs = scenarios(spec, failures=[None, "stabilizer"], laws=["none", "pinv", "selected"])
     batch = simulate_many(ac, runs, t_final=20.0, dt=0.02)
     states = ["alpha", "theta", "omega_z"]
@@ -311,7 +315,7 @@ def check_region(data: dict[str, Any]) -> int:
 
     loop = aeroftc.lateral_example()
     reg = stability_region(loop, k1=(0.0, 10.0), k2=(0.0, 50.0), n=41,
-                           methods=report_mod.region_methods(2))
+                           methods=sec_region.region_methods(2))
     assert set(reg.methods) == {"loop_at_a_time[rudder]", "loop_at_a_time[aileron]",
                                 "return_difference", "characteristic_loci", "poles"}
     want = without_seconds(reg.to_dict())
@@ -319,7 +323,7 @@ def check_region(data: dict[str, Any]) -> int:
     want["methods_agree"] = all(reg.disagreement(m) == 0 for m in reg.methods)
     from aeroftc.regions import margin_dependence
 
-    npts = report_mod.REGION_MARGIN_POINTS
+    npts = sec_region.REGION_MARGIN_POINTS
     deps = (margin_dependence(loop, "rudder", "aileron", n=npts),
             margin_dependence(loop, "aileron", "rudder", n=npts))
     want["margin_dependence"] = {f"{d.channel}_vs_{d.other}": d.to_dict() for d in deps}
@@ -366,12 +370,12 @@ def check_closed_loop(data: dict[str, Any]) -> int:
 def check_jsbsim(data: dict[str, Any]) -> int:
     from aeroftc.jsbsim_model import from_jsbsim
 
-    case = report_mod.JSBSIM_CASE
+    case = sec_jsbsim.JSBSIM_CASE
     ac = from_jsbsim(**case)
     aug = from_jsbsim(**case, augmented=True)
     env = aeroftc.failure_envelope(ac, "rudder", 0.5, failed_fraction=0.25)
     law = aeroftc.reconfigure_within_limits(ac, "rudder", envelope=env)
-    cmd, tf = report_mod.JSBSIM_TURN, report_mod.JSBSIM_T_FINAL
+    cmd, tf = sec_jsbsim.JSBSIM_TURN, sec_jsbsim.JSBSIM_T_FINAL
     lin = aeroftc.simulate(ac, cmd, failed="rudder", H=law, t_final=tf)
     nl = aeroftc.simulate(ac, cmd, failed="rudder", H=law, t_final=tf, engine="jsbsim")
     return assert_same(data, {
@@ -384,8 +388,8 @@ def check_jsbsim(data: dict[str, Any]) -> int:
 def check_envelope(data: dict[str, Any]) -> int:
     from aeroftc.envelope import scaled_airliner
 
-    alts, machs = list(report_mod.ENVELOPE_ALTITUDES_FT), list(report_mod.ENVELOPE_MACH)
-    conds = [list(c) for c in report_mod.ENVELOPE_LAW_CONDITIONS]
+    alts, machs = list(sec_envelope.ENVELOPE_ALTITUDES_FT), list(sec_envelope.ENVELOPE_MACH)
+    conds = [list(c) for c in sec_envelope.ENVELOPE_LAW_CONDITIONS]
     ds = aeroftc.sweep(scaled_airliner, altitude_ft=alts, mach=machs, failures=data["failures"],
                        client="serial")
     trimmed = ds["trimmed"].values == 1

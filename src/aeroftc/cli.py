@@ -416,7 +416,8 @@ def demo_cmd(
                                       "its PNG (about 40 % more time).")] = False,
 ) -> None:
     """Run everything on one aircraft and write a readable report beside the papers' numbers."""
-    from .report import SECTIONS, build_report, check_output_dir, write_report
+    from .report import SECTIONS, build_report, write_report
+    from .report._write import check_output_dir
 
     if not out_text.strip():
         raise fail(f"--out {out_text!r} is empty; expected a directory name, e.g. "

@@ -52,18 +52,11 @@ import scipy.linalg
 from ._validation import describe, finite_matrix, finite_vector, real_array, real_number
 from .errors import LoopError, type_error
 
-__all__ = [
-    "StateSpaceData",
-    "as_state_space",
-    "frequency_response_array",
-    "evaluate",
-    "pade_delay",
-    "sample_delay",
-    "zoh_discretize",
-    "series",
-    "block_diagonal",
-    "static_gain",
-]
+# The public face: the state-space record and its frequency response.  The helpers below
+# (as_state_space, evaluate, pade_delay, sample_delay, zoh_discretize, series, block_diagonal,
+# static_gain) are the loop analysis' internals: importable, not public (python-control has
+# the public versions: control.ss, control.pade, control.c2d, control.series, ...).
+__all__ = ["StateSpaceData", "frequency_response_array"]
 
 
 def _frozen(a: np.ndarray, dtype: type = float) -> np.ndarray:

@@ -26,7 +26,7 @@ if TYPE_CHECKING:  # annotations only: importing this module does not import mat
     from .regions import MarginDependence, StabilityRegion
     from .simulation import SimulationBatch, SimulationResult
 
-__all__ = ["plot_power_error", "new_figure", "plot_coverage",
+__all__ = ["plot_power_error", "plot_coverage",
            "plot_simulation", "plot_simulation_comparison", "plot_simulation_batch", "plot_front",
            "plot_stability_region", "plot_disk_margins", "plot_reconfigured",
            "plot_loop_margins", "plot_return_difference", "plot_characteristic_loci"]

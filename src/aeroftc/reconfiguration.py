@@ -55,7 +55,6 @@ __all__ = [
     "WorstCase",
     "reconfigure",
     "worst_case_deflection",
-    "worst_case_many",
 ]
 
 #: A dropped singular direction whose share of ΔB is below this fraction of ‖ΔB‖_F

@@ -42,73 +42,18 @@ Examples
 from __future__ import annotations
 
 # ruff: noqa: F401 - the re-exports are the point of this module
-# The public face: the names below are the package's API.  The section modules read their
-# constants from their own module; the build, render and write steps look up SECTIONS,
-# _figure_bytes, _wait_child and _render_pngs through this package at run time, so that
-# replacing ``aeroftc.report.SECTIONS`` (a shorter report) takes effect.
-from ._build import _call_on_step, _default_loop, _with_seconds, build_report
-from ._model import (
-                     Cell,
-                     DemoInput,
-                     Report,
-                     ReportFigure,
-                     ReportFiles,
-                     ReportTable,
-                     Section,
-                     SectionSpec,
-                     _jsonable,
-                     _table_cell,
-)
-from ._papers import PAPER1, PAPER1_OUR_XI, paper_h
-from ._render import (
-                     _CSS,
-                     _csv_text,
-                     _figure_bytes,
-                     _freeze_layout,
-                     _paragraphs,
-                     _render_pngs,
-                     _render_workers,
-                     _result_line,
-                     _table_html,
-                     _wait_child,
-                     format_cell,
-                     render_html,
-)
+# The public face is ``__all__``.  Three private helpers are also here, and only because they
+# are the package's replaceable steps: the render and write steps look up ``SECTIONS``,
+# ``_figure_bytes``, ``_wait_child`` and ``_render_pngs`` through this package at run time, so
+# that replacing one on ``aeroftc.report`` (a shorter report, a test's stand-in) takes effect.
+# Everything else internal is imported from its own private module (``report._sections.region``,
+# ``report._write``, ...), tests included.
+from ._build import build_report
+from ._model import DemoInput, Report, ReportFigure, ReportFiles, ReportTable, Section, SectionSpec
+from ._papers import PAPER1
+from ._render import _figure_bytes, _render_pngs, _wait_child, render_html
 from ._sections import SECTIONS
-from ._sections._common import _agree, _state_cut_note, _without_timings, plots_module
-from ._sections.closed_loop import _closed_loop_section
-from ._sections.coverage import COVERAGE_EPS_MAX_REL, COVERAGE_MAX_FAILURES, _coverage_section
-from ._sections.envelope import (
-                     ENVELOPE_ALTITUDES_FT,
-                     ENVELOPE_LAW_CONDITIONS,
-                     ENVELOPE_MACH,
-                     _envelope_section,
-)
-from ._sections.front import CONSTRAINED_ENVELOPES, FRONT_CURVE_POINTS, _front_section
-from ._sections.jsbsim import JSBSIM_CASE, JSBSIM_T_FINAL, JSBSIM_TURN, _jsbsim_section
-from ._sections.lateral import _lateral_section
-from ._sections.margins import MARGIN_CUTS, _margins_section
-from ._sections.model import _model_section
-from ._sections.reconfiguration import _reconfiguration_section
-from ._sections.region import (
-                     REGION_K1,
-                     REGION_K2,
-                     REGION_MARGIN_POINTS,
-                     REGION_N,
-                     _dependence_note,
-                     _margin_dependence,
-                     _region_ranges,
-                     _region_section,
-                     region_methods,
-)
-from ._sections.simulation import (
-                     OPPOSITE_SIGN_COMMAND,
-                     SIMULATION_COMMAND,
-                     SIMULATION_DT,
-                     SIMULATION_T_FINAL,
-                     _simulation_section,
-)
-from ._write import MARKER, check_output_dir, write_report
+from ._write import write_report
 
 __all__ = [
     "PAPER1",
@@ -121,8 +66,6 @@ __all__ = [
     "Section",
     "SectionSpec",
     "build_report",
-    "check_output_dir",
     "render_html",
     "write_report",
 ]
-
