@@ -113,13 +113,12 @@ INTERNAL = {
 def test_internal_helpers_are_not_public() -> None:
     import importlib
 
-    api = (ROOT / "docs" / "api.md").read_text(encoding="utf-8")
     for mod_name, names in INTERNAL.items():
         mod = importlib.import_module(f"aeroftc.{mod_name}")
         for name in names:
             assert hasattr(mod, name), f"{mod_name}.{name}"
             assert name not in mod.__all__, f"{mod_name}.{name} is internal"
-            assert f"{mod_name}.{name}" not in api and f"aeroftc.{name}" not in api
+            assert name not in aeroftc.__all__, name
 
 
 def test_report_face_is_its_all_and_the_replaceable_steps() -> None:
