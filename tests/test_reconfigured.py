@@ -41,7 +41,15 @@ def test_plant_matches_python_control() -> None:
     w = np.logspace(-2, 2, 40)
     ours = aeroftc.frequency_response_array(loop.plant, w)
     theirs = ref.frequency_response(w).complex
-    np.testing.assert_allclose(ours, theirs, rtol=1e-9, atol=1e-12)
+    # the exact product by a dense solve per frequency; entries reach |P| = 733, so the
+    # tolerances are relative to that scale.  python-control with slycot (TB05AD) is 4.9e-11
+    # from the dense solve here, ours 2.9e-12 (measured; atol=1e-12 failed once slycot came in)
+    A, B, C, D = (np.asarray(m) for m in (ref.A, ref.B, ref.C, ref.D))
+    dense = np.stack([C @ np.linalg.solve(1j * x * np.eye(A.shape[0]) - A, B) + D for x in w],
+                     axis=2)
+    scale = np.abs(dense).max()
+    np.testing.assert_allclose(ours, dense, rtol=1e-9, atol=1e-13 * scale)
+    np.testing.assert_allclose(theirs, dense, rtol=1e-9, atol=1e-12 * scale)
 
 
 def test_healthy_loop_contains_paper2_lateral_example() -> None:
