@@ -877,7 +877,7 @@ def coverage_cmd(
     with progress or contextlib.nullcontext():
         task = None if progress is None else progress.add_task("reconfiguring the failure sets",
                                                                total=None)
-        loops = []
+        loops: list[bool] = []
 
         def step(done: int, total: int) -> None:
             if progress is None:
