@@ -16,7 +16,7 @@ import sys
 import numpy as np
 
 from aeroftc.loop import LATERAL_COUPLED_DESIGN, Loop, _lateral_coupled_controller, _lateral_parts
-from aeroftc.methods import closed_loop_poles, loop_margins
+from aeroftc.stability import closed_loop_poles, loop_margins
 
 P, _ = _lateral_parts(LATERAL_COUPLED_DESIGN)
 

@@ -12,7 +12,7 @@ import numpy as np
 import aeroftc
 from aeroftc import plots, regions
 from aeroftc.margins import disk_margins
-from aeroftc.methods import closed_loop_poles, loop_margins
+from aeroftc.stability import closed_loop_poles, loop_margins
 
 IMG = Path(__file__).resolve().parent / "img"
 N_GRID = 61

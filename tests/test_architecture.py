@@ -29,8 +29,8 @@ ORDER: tuple[str, ...] = (
     "failures", "reconfiguration", "front", "constrained", "robust", "allocation",
     "controller",
     "commands", "simulation", "nonlinear",
-    "lti", "loop", "methods", "margins", "regions",
-    "reconfigured", "coverage", "envelope",
+    "lti", "loop", "stability", "margins", "regions",
+    "closed_loop", "coverage", "envelope",
     "plots", "report", "cli",
 )
 #: Free to import anything: the package's face and its ``python -m`` entry point.

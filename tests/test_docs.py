@@ -59,7 +59,7 @@ def test_ci_runs_the_readme_test_command() -> None:
 
 PUBLIC_MODULES = {
     "allocation", "cli", "constrained", "coverage", "errors", "failures", "front", "loop", "lti",
-    "margins", "methods", "model", "plots", "reconfiguration", "reconfigured", "regions",
+    "margins", "stability", "model", "plots", "reconfiguration", "closed_loop", "regions",
     "report", "simulation",
     "commands",                               # issue 13: the command language apart from the engine
     "jsbsim_model", "modes", "nonlinear",     # issue 14: JSBSim models, modes, nonlinear flight

@@ -17,7 +17,7 @@ from aeroftc import regions
 from aeroftc.errors import LoopError
 from aeroftc.loop import LATERAL_COUPLED_DESIGN, LATERAL_DESIGN, lateral_example
 from aeroftc.lti import frequency_response_array
-from aeroftc.methods import closed_loop_poles, loop_margins
+from aeroftc.stability import closed_loop_poles, loop_margins
 
 
 def _abscissa(r_rudder: float, r_aileron: float, order: int = 12) -> float:

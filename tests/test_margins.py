@@ -26,7 +26,7 @@ from aeroftc.margins import (
     mu_bounds,
     worst_case_loop,
 )
-from aeroftc.methods import closed_loop_poles
+from aeroftc.stability import closed_loop_poles
 
 SISO = control.tf(25, [1, 10, 10, 10])          # SPG's SISO example
 

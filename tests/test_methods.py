@@ -1,4 +1,4 @@
-"""Tests of aeroftc.methods: every frequency method against the closed-loop poles, margins
+"""Tests of aeroftc.stability: every frequency method against the closed-loop poles, margins
 against python-control, textbook multi-loop cases, and the identities of paper 2.
 
 Sources of expected numbers:
@@ -21,7 +21,7 @@ from aeroftc._stability import boundary_distance
 from aeroftc.errors import LoopError
 from aeroftc.loop import Loop, lateral_example
 from aeroftc.lti import StateSpaceData, zoh_discretize
-from aeroftc.methods import (
+from aeroftc.stability import (
     METHODS,
     characteristic_loci,
     classify,

@@ -14,10 +14,10 @@ import numpy as np
 import pytest
 
 import aeroftc
+from aeroftc.closed_loop import airliner_controller, reconfigured_cases, reconfigured_loop
 from aeroftc.errors import LoopError, ReconfigurationError
 from aeroftc.margins import disk_margins
-from aeroftc.methods import closed_loop_poles
-from aeroftc.reconfigured import airliner_controller, reconfigured_cases, reconfigured_loop
+from aeroftc.stability import closed_loop_poles
 
 AC = aeroftc.airliner()
 LAW = airliner_controller(AC)

@@ -27,7 +27,7 @@ from hypothesis import strategies as st
 import aeroftc
 from aeroftc import regions
 from aeroftc.errors import LoopError
-from aeroftc.methods import closed_loop_poles, is_stable, loop_margins
+from aeroftc.stability import closed_loop_poles, is_stable, loop_margins
 
 
 def coupling_example(beta: float = 1.2) -> aeroftc.Loop:

@@ -248,7 +248,7 @@ def check_coverage(data: dict[str, Any]) -> int:
 
 
 def check_lateral(data: dict[str, Any]) -> int:
-    from aeroftc import methods
+    from aeroftc import stability as methods
     from aeroftc.regions import state_cut_reading
 
     loop = aeroftc.lateral_example()
@@ -310,7 +310,7 @@ def without_seconds(obj: Any) -> Any:
 
 
 def check_region(data: dict[str, Any]) -> int:
-    from aeroftc import methods
+    from aeroftc import stability as methods
     from aeroftc.regions import stability_region
 
     loop = aeroftc.lateral_example()
@@ -346,7 +346,7 @@ def check_region(data: dict[str, Any]) -> int:
 
 
 def check_closed_loop(data: dict[str, Any]) -> int:
-    from aeroftc.reconfigured import airliner_controller, reconfigured_cases
+    from aeroftc.closed_loop import airliner_controller, reconfigured_cases
 
     ac = aeroftc.airliner()
     study = reconfigured_cases(ac, "stabilizer",

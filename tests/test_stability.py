@@ -20,7 +20,7 @@ from aeroftc import _stability as S
 from aeroftc.errors import LoopError
 from aeroftc.loop import Loop, lateral_example
 from aeroftc.lti import StateSpaceData
-from aeroftc.methods import (
+from aeroftc.stability import (
     METHODS,
     classify,
     closed_loop_poles,

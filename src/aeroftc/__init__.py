@@ -73,7 +73,7 @@ if TYPE_CHECKING:  # the same names, eagerly, for type checkers and IDEs
     # → loops and frequency methods (paper 2) → regions and margins
     from .lti import StateSpaceData, frequency_response_array
     from .loop import Loop, lateral_example, load_loop, save_loop
-    from .methods import (
+    from .stability import (
         ChannelMargins,
         CharacteristicLoci,
         LoopMargins,
@@ -90,7 +90,7 @@ if TYPE_CHECKING:  # the same names, eagerly, for type checkers and IDEs
     from .margins import DiskMargin, DiskMargins, disk_margins, mu_bounds, worst_case_loop
 
     # both papers together: the reconfigured aircraft in closed loop
-    from .reconfigured import (
+    from .closed_loop import (
         ReconfiguredCase,
         ReconfiguredStudy,
         airliner_controller,
@@ -157,17 +157,17 @@ _LAZY: dict[str, str] = {   # public name -> submodule that defines it
     "lateral_example": "loop",
     "load_loop": "loop",
     "save_loop": "loop",
-    "ChannelMargins": "methods",
-    "CharacteristicLoci": "methods",
-    "LoopMargins": "methods",
-    "OutputCut": "methods",
-    "ReturnDifference": "methods",
-    "characteristic_loci": "methods",
-    "closed_loop_poles": "methods",
-    "is_stable": "methods",
-    "loop_margins": "methods",
-    "output_cut": "methods",
-    "return_difference": "methods",
+    "ChannelMargins": "stability",
+    "CharacteristicLoci": "stability",
+    "LoopMargins": "stability",
+    "OutputCut": "stability",
+    "ReturnDifference": "stability",
+    "characteristic_loci": "stability",
+    "closed_loop_poles": "stability",
+    "is_stable": "stability",
+    "loop_margins": "stability",
+    "output_cut": "stability",
+    "return_difference": "stability",
     "BoundaryCurve": "regions",
     "MethodDomain": "regions",
     "StabilityRegion": "regions",
@@ -177,12 +177,12 @@ _LAZY: dict[str, str] = {   # public name -> submodule that defines it
     "disk_margins": "margins",
     "mu_bounds": "margins",
     "worst_case_loop": "margins",
-    "ReconfiguredCase": "reconfigured",
-    "ReconfiguredStudy": "reconfigured",
-    "airliner_controller": "reconfigured",
-    "closed_loop_check": "reconfigured",
-    "reconfigured_cases": "reconfigured",
-    "reconfigured_loop": "reconfigured",
+    "ReconfiguredCase": "closed_loop",
+    "ReconfiguredStudy": "closed_loop",
+    "airliner_controller": "closed_loop",
+    "closed_loop_check": "closed_loop",
+    "reconfigured_cases": "closed_loop",
+    "reconfigured_loop": "closed_loop",
     "SweepError": "envelope",
     "open_sweep": "envelope",
     "scaled_airliner": "envelope",

@@ -862,7 +862,7 @@ def coverage_cmd(
     ac = load_aircraft(model)
     controller = None
     if with_law:
-        from .reconfigured import airliner_controller
+        from .closed_loop import airliner_controller
 
         try:
             controller = airliner_controller(ac)
@@ -1030,7 +1030,7 @@ def region_cmd(
         for name, dom in reg.methods.items():
             if dom.note:
                 stdout.print(f"note ({name}): {dom.note}", highlight=False, soft_wrap=True)
-    from .methods import classify
+    from .stability import classify
 
     nominal = classify(lp, "poles").verdict
     stdout.print(f"nominal gains (1, 1): {'UNSTABLE' if nominal == 'unstable' else nominal} "
@@ -1066,7 +1066,7 @@ def stability_cmd(
 ) -> None:
     """Paper 2's methods on a multi-loop system: loop-at-a-time margins and every verdict."""
     from .loop import lateral_example, load_loop
-    from .methods import (
+    from .stability import (
         METHODS,
         characteristic_loci,
         classify,
@@ -1275,7 +1275,7 @@ def sweep_cmd(
         fsets = [t.strip() for t in failures.split(";") if t.strip()]
     law = None
     if with_law:
-        from .reconfigured import airliner_controller
+        from .closed_loop import airliner_controller
 
         law = airliner_controller()
     client: object = "serial" if serial else scheduler

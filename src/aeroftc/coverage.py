@@ -699,7 +699,7 @@ def coverage(
             raise type_error(ReconfigurationError)(
                 f"controller must be an aeroftc.Controller (e.g. aeroftc.airliner_controller()); "
                 f"got {type(controller).__name__}")
-        from .reconfigured import closed_loop_check  # here: the loop analysis costs ~0.3 s
+        from .closed_loop import closed_loop_check  # here: the loop analysis costs ~0.3 s
 
         closed_loop = closed_loop_check(controller)
     if closed_loop is not None:

@@ -507,8 +507,8 @@ def _analyse_condition(model: Aircraft, spec: _Spec) -> dict[str, Any]:
         out["constrained_eps"], out["constrained_mu"] = ce, cm
         out["constrained_ok"] = ok
     if "closed_loop" in spec.analyses:
+        from .closed_loop import reconfigured_loop
         from .margins import disk_margins
-        from .reconfigured import reconfigured_loop
 
         assert cov is not None
         flaw = spec.controller(model) if callable(spec.controller) else spec.controller

@@ -221,7 +221,7 @@ class Loop:
         self._outputs = unique_names(output_names, p, "output names", "y", error=LoopError,
                                      where="loop")
         self.name = str(name)
-        self._cache: dict[str, Any] = {}  # analyses of this (immutable) loop, see methods.py
+        self._cache: dict[str, Any] = {}  # analyses of this (immutable) loop, see stability.py
         # the plant actually seen by a discrete controller: sampled, delays inside, exactly
         if dt is None:
             self._plant_eff = P

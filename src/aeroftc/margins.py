@@ -452,7 +452,7 @@ class DiskMargins:
         ``"input"``, ``"output"`` or ``"both"``.
     skew : float
     stable : bool
-        Nominal closed-loop stability (:func:`aeroftc.methods.classify` by
+        Nominal closed-loop stability (:func:`aeroftc.stability.classify` by
         poles: a pole within ``1e-9·max(1, max|p|)`` of the boundary is marginal,
         not stable); when False every margin is 0 (SPG: margins are defined for a
         stable nominal loop).
@@ -857,7 +857,7 @@ def disk_margins(
                             "inputs; a loop transfer broken at its inputs must be square")
         loop = Loop(L, static_gain(np.eye(L.n_inputs), dt=L.dt), dt=L.dt,
                     names=[f"u{i}" for i in range(L.n_inputs)])
-    from .methods import is_stable
+    from .stability import is_stable
 
     if omega is None:
         w = _default_grid(loop)
@@ -1013,7 +1013,7 @@ def worst_case_loop(loop: Loop, margin: DiskMargin) -> Loop:
     first-order all-pass system of gain ``f_i`` at ``ω₀`` (:attr:`DiskMargin.gains`;
     output channels likewise at the plant outputs), so the returned loop has
     closed-loop poles at ``±jω₀`` — an independent check of the lower bound by
-    :func:`aeroftc.methods.closed_loop_poles`.
+    :func:`aeroftc.stability.closed_loop_poles`.
     """
     if not isinstance(loop, Loop):
         raise type_error(LoopError)(f"loop is {describe(loop)} ({type(loop).__name__}); "

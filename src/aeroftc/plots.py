@@ -17,14 +17,14 @@ if TYPE_CHECKING:  # annotations only: importing this module does not import mat
     from matplotlib.figure import Figure
     from xarray import Dataset
 
+    from .closed_loop import ReconfiguredStudy
     from .coverage import Coverage
     from .front import ParetoFront
     from .margins import DiskMargins
-    from .methods import CharacteristicLoci, LoopMargins, ReturnDifference
     from .reconfiguration import Reconfiguration
-    from .reconfigured import ReconfiguredStudy
     from .regions import MarginDependence, StabilityRegion
     from .simulation import SimulationBatch, SimulationResult
+    from .stability import CharacteristicLoci, LoopMargins, ReturnDifference
 
 __all__ = ["plot_power_error", "plot_coverage",
            "plot_simulation", "plot_simulation_comparison", "plot_simulation_batch", "plot_front",

@@ -1716,7 +1716,7 @@ def _loop_at_a_time(view: _LoopView, c: int, o: int, gc: np.ndarray, go: np.ndar
 # ===========================================================================
 # Issue 17 (branch i17): the margin of one loop as a function of the other loop's gain,
 # and the state (output) cut read naively.  Self-contained section; it only calls the
-# loop-at-a-time margins of aeroftc.methods and the disk margins of aeroftc.margins.
+# loop-at-a-time margins of aeroftc.stability and the disk margins of aeroftc.margins.
 # ===========================================================================
 
 __all__ += ["MarginDependence", "margin_dependence", "StateCutReading", "state_cut_reading"]
@@ -1761,7 +1761,7 @@ class MarginDependence:
     gain_margin, gain_margin_frequency, lower_gain_margin, phase_margin_deg,
     phase_margin_frequency, delay_margin_s : ndarray
         Classical loop-at-a-time margins of ``channel``
-        (:class:`aeroftc.methods.ChannelMargins`; factors, rad/s, degrees, seconds).
+        (:class:`aeroftc.stability.ChannelMargins`; factors, rad/s, degrees, seconds).
         ``gain_margin`` × the channel's gain is the stability boundary on the line
         ``other = other_gain``: the domain's boundary curve.
     disk_alpha, disk_gain_margin_db, disk_phase_margin_deg : ndarray
@@ -1865,7 +1865,7 @@ def margin_dependence(loop: Any, channel: int | str = 0, other: int | str = 1,
     loop ``other`` (paper 2's conclusion; eqs. 7, 9–12).
 
     At each gain ``g`` of ``other`` the loop ``loop.with_gains(g, channels=other)`` is
-    analysed by :func:`aeroftc.methods.loop_margins` (classical margins of ``channel``
+    analysed by :func:`aeroftc.stability.loop_margins` (classical margins of ``channel``
     broken alone) and :func:`aeroftc.margins.disk_margins` (the disk margin of
     ``channel`` alone and of all channels at once).
 
@@ -1900,7 +1900,7 @@ def margin_dependence(loop: Any, channel: int | str = 0, other: int | str = 1,
     """
     from .loop import Loop
     from .margins import disk_margins
-    from .methods import loop_margins
+    from .stability import loop_margins
 
     if not isinstance(loop, Loop):
         raise LoopError(f"margin_dependence needs an aeroftc.Loop, got {type(loop).__name__}")
@@ -2026,7 +2026,7 @@ def state_cut_reading(loop: Any) -> StateCutReading:
     (2, True, True)
     """
     from .loop import Loop
-    from .methods import characteristic_loci, output_cut
+    from .stability import characteristic_loci, output_cut
 
     if not isinstance(loop, Loop):
         raise LoopError(f"state_cut_reading needs an aeroftc.Loop, got {type(loop).__name__}")

@@ -127,7 +127,7 @@ class DemoInput:
     @functools.cached_property
     def loop_margins(self) -> Any:
         """``loop_margins(loop)`` (paper 2's loop at a time), computed once."""
-        from ..methods import loop_margins
+        from ..stability import loop_margins
 
         return loop_margins(self.loop)  # type: ignore[arg-type]
 

@@ -13,7 +13,7 @@ from ._common import plots_module
 
 
 def _closed_loop_section(inp: DemoInput) -> Section:
-    from ...reconfigured import airliner_controller, reconfigured_cases
+    from ...closed_loop import airliner_controller, reconfigured_cases
 
     # paper 1's case: the pitch damper acts through the stabilizer channel, so the failure cuts
     # it unless the reconfiguration moves that channel to the healthy surfaces

@@ -13,7 +13,7 @@ from ._common import _state_cut_note, plots_module
 
 
 def _lateral_section(inp: DemoInput) -> Section:
-    from ... import methods
+    from ... import stability as methods
 
     loop = inp.loop
     disc = bool(loop.is_discrete)  # type: ignore[attr-defined]

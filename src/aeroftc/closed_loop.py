@@ -41,9 +41,9 @@ from .failures import parse_failures
 from .loop import LATERAL_DESIGN, Loop, lateral_example
 from .lti import StateSpaceData, as_state_space
 from .margins import DiskMargins, disk_margins
-from .methods import classify, closed_loop_poles
 from .model import Aircraft
 from .reconfiguration import Reconfiguration, reconfigure
+from .stability import classify, closed_loop_poles
 
 if TYPE_CHECKING:  # annotations of .plot only: matplotlib is imported on use
     from matplotlib.axes import Axes
@@ -262,7 +262,7 @@ class ReconfiguredCase:
     disk : DiskMargins or None
         Input disk margins (None when not requested).
     loop_margins : object or None
-        :func:`aeroftc.methods.loop_margins` result (paper 2's method 2).
+        :func:`aeroftc.stability.loop_margins` result (paper 2's method 2).
     region : object or None
         :func:`aeroftc.regions.stability_region` result, when requested.
     verdict : str
@@ -381,14 +381,14 @@ def _analyse(label: str, xi: int | None, H: np.ndarray, mu: float, eps: float, l
              ) -> ReconfiguredCase:
     poles = closed_loop_poles(loop)
     sa = float(poles.real.max()) if poles.size else -math.inf
-    # the shared rule (aeroftc.methods.classify): a pole within 1e-9·max(1, max|p|) of the
+    # the shared rule (aeroftc.stability.classify): a pole within 1e-9·max(1, max|p|) of the
     # axis (e.g. an integrator left without control authority) is marginal, not stable
     verdict = classify(loop, "poles").verdict
     stable = verdict == "stable"
     dm = disk_margins(loop) if margins else None
     lm = None
     if loop_margins:
-        from .methods import loop_margins as _lm
+        from .stability import loop_margins as _lm
 
         lm = _lm(loop)
     reg = None
