@@ -59,7 +59,7 @@ def test_ci_runs_the_readme_test_command() -> None:
 
 PUBLIC_MODULES = {
     "allocation", "cli", "constrained", "coverage", "errors", "failures", "front", "loop", "lti",
-    "margins", "methods", "model", "plots", "reconfiguration", "reconfigured", "regions",
+    "margins", "stability", "model", "plots", "reconfiguration", "closed_loop", "regions",
     "report", "simulation",
     "commands",                               # issue 13: the command language apart from the engine
     "jsbsim_model", "modes", "nonlinear",     # issue 14: JSBSim models, modes, nonlinear flight
@@ -97,6 +97,41 @@ def test_module_all_lists_only_public_names() -> None:
                         or home.startswith(f"{mod.__name__}._")), \
                     f"{mod_name}.{name} is {home}'s; export it there"
                 assert (obj.__doc__ or "").strip(), f"{mod_name}.{name} has no docstring"
+
+
+#: Internals that stay importable (tests, benchmarks, the CLI use them) but are not public: not
+#: in their module's ``__all__`` nor on docs/api.md (issue 13).
+INTERNAL = {
+    "reconfiguration": ("worst_case_many", "resolve_problem", "resolve_envelope"),
+    "simulation": ("resolve_law",),
+    "lti": ("as_state_space", "evaluate", "pade_delay", "sample_delay", "zoh_discretize",
+            "series", "block_diagonal", "static_gain"),
+    "plots": ("new_figure",),
+}
+
+
+def test_internal_helpers_are_not_public() -> None:
+    import importlib
+
+    for mod_name, names in INTERNAL.items():
+        mod = importlib.import_module(f"aeroftc.{mod_name}")
+        for name in names:
+            assert hasattr(mod, name), f"{mod_name}.{name}"
+            assert name not in mod.__all__, f"{mod_name}.{name} is internal"
+            assert name not in aeroftc.__all__, name
+
+
+def test_report_face_is_its_all_and_the_replaceable_steps() -> None:
+    """``aeroftc.report`` holds its ``__all__`` and the three steps the build looks up there at
+    run time (so that a test or a user can replace them) — no other helper re-exported."""
+    import types
+
+    import aeroftc.report as face
+
+    names = {n for n, v in vars(face).items()
+             if not n.startswith("__") and n != "annotations"
+             and not isinstance(v, types.ModuleType)}
+    assert names == set(face.__all__) | {"_figure_bytes", "_render_pngs", "_wait_child"}
 
 
 def test_api_page_lists_the_whole_public_api() -> None:

@@ -14,10 +14,10 @@ import numpy as np
 import pytest
 
 import aeroftc
+from aeroftc.closed_loop import airliner_controller, reconfigured_cases, reconfigured_loop
 from aeroftc.errors import LoopError, ReconfigurationError
 from aeroftc.margins import disk_margins
-from aeroftc.methods import closed_loop_poles
-from aeroftc.reconfigured import airliner_controller, reconfigured_cases, reconfigured_loop
+from aeroftc.stability import closed_loop_poles
 
 AC = aeroftc.airliner()
 LAW = airliner_controller(AC)
@@ -41,15 +41,15 @@ def test_plant_matches_python_control() -> None:
     w = np.logspace(-2, 2, 40)
     ours = aeroftc.frequency_response_array(loop.plant, w)
     theirs = ref.frequency_response(w).complex
-    # A dense solve per frequency of the reference's own matrices is the truth; python-control
-    # itself is accurate to about 1e-12 of the response's scale with slycot (tb05ad), 1e-15
-    # without it, so it is compared at its own accuracy.
+    # the exact product by a dense solve per frequency; entries reach |P| = 733, so the
+    # tolerances are relative to that scale.  python-control with slycot (TB05AD) is 4.9e-11
+    # from the dense solve here, ours 2.9e-12 (measured; atol=1e-12 failed once slycot came in)
     A, B, C, D = (np.asarray(m) for m in (ref.A, ref.B, ref.C, ref.D))
-    n = A.shape[0]
-    dense = np.stack([C @ np.linalg.solve(1j * wk * np.eye(n) - A, B) + D for wk in w], axis=-1)
-    scale = np.max(np.abs(dense))
+    dense = np.stack([C @ np.linalg.solve(1j * x * np.eye(A.shape[0]) - A, B) + D for x in w],
+                     axis=2)
+    scale = np.abs(dense).max()
     np.testing.assert_allclose(ours, dense, rtol=1e-9, atol=1e-13 * scale)
-    np.testing.assert_allclose(ours, theirs, rtol=1e-9, atol=1e-9 * scale)
+    np.testing.assert_allclose(theirs, dense, rtol=1e-9, atol=1e-12 * scale)
 
 
 def test_healthy_loop_contains_paper2_lateral_example() -> None:
@@ -102,15 +102,23 @@ def test_study_with_xis_and_loop_margins() -> None:
     assert "gain_margin_rudder" in c.row()
 
 
-def test_coverage_with_law_agrees_with_reconfigured_loop() -> None:
-    cov = aeroftc.coverage(AC, 1, eps_max_rel=0.25,
-                           closed_loop=aeroftc.closed_loop_check(LAW))
+def test_coverage_with_a_controller_agrees_with_reconfigured_loop() -> None:
+    cov = aeroftc.coverage(AC, 1, eps_max_rel=0.25, controller=LAW)
     i = cov.index("aileron_left")
     e = cov.entry(i)
     loop = reconfigured_loop(AC, LAW, cov.H[i], failed="aileron_left")
     assert e.stable is True
     assert e.disk_margin == pytest.approx(disk_margins(loop).multiloop.alpha, rel=1e-12)
+    assert e.stable == bool(np.all(aeroftc.closed_loop_poles(loop).real < 0))
     assert cov.entry(cov.index("rudder")).stable is None          # not compensable
+    # the hook gives the same table: controller=c is closed_loop=closed_loop_check(c)
+    seen: list[tuple[int, int]] = []
+    hook = aeroftc.coverage(AC, 1, eps_max_rel=0.25, closed_loop=aeroftc.closed_loop_check(LAW),
+                            progress=lambda d, t: seen.append((d, t)))
+    assert list(hook.stable) == list(cov.stable)
+    np.testing.assert_array_equal(hook.disk_margin, cov.disk_margin)
+    n_comp = int(np.sum(cov.selected_xi >= 0))
+    assert seen == [(8, 8)] + [(k, n_comp) for k in range(1, n_comp + 1)]   # sets, then loops
 
 
 def test_bad_input() -> None:
@@ -122,6 +130,12 @@ def test_bad_input() -> None:
         aeroftc.coverage(AC, 1, closed_loop="pid")  # type: ignore[arg-type]
     with pytest.raises(ReconfigurationError, match="Aircraft"):
         aeroftc.coverage(AC.B, 1, closed_loop=aeroftc.closed_loop_check(LAW))
+    with pytest.raises(ReconfigurationError, match="with controller="):
+        aeroftc.coverage(AC.B, 1, controller=LAW)
+    with pytest.raises(ReconfigurationError, match="not both"):
+        aeroftc.coverage(AC, 1, controller=LAW, closed_loop=aeroftc.closed_loop_check(LAW))
+    with pytest.raises(TypeError, match="controller must be an aeroftc.Controller"):
+        aeroftc.coverage(AC, 1, controller=np.eye(3))  # type: ignore[arg-type]
     with pytest.raises(LoopError, match="Controller"):
         aeroftc.closed_loop_check("pid")  # type: ignore[arg-type]
 

@@ -13,7 +13,7 @@ from ._common import _state_cut_note, plots_module
 
 
 def _lateral_section(inp: DemoInput) -> Section:
-    from ... import methods
+    from ... import stability as methods
 
     loop = inp.loop
     assert loop is not None, "a needs_loop section (the builder skips it without a loop)"
