@@ -848,31 +848,33 @@ def _normalised(coef: np.ndarray) -> np.ndarray:
     return coef / np.where(scale > 0, scale, 1.0)
 
 
-def _line_function(coef: np.ndarray, fixed: np.ndarray, row: bool,
+def _line_function(coef: np.ndarray, fixed: np.ndarray, row: bool | np.ndarray,
                    pointwise: bool = False) -> tuple[np.ndarray, ...]:
-    """On the line k2 = fixed (row) or k1 = fixed: det = α + k β; returns (α, β)."""
+    """On the line k2 = fixed (row) or k1 = fixed: det = α + k β; returns (α, β).
+
+    ``row`` may be an array (one flag per point, ``pointwise`` only): rows and columns
+    mixed in one call.
+    """
     a, b, c, d = _normalised(coef)
     f = fixed if pointwise else fixed[:, None]
+    if isinstance(row, np.ndarray):
+        return np.where(row, a + c * f, a + b * f), np.where(row, b + d * f, c + d * f)
     if row:
         return a + c * f, b + d * f
     return a + b * f, c + d * f
 
 
-def _line_crossings(coefs: Callable[[np.ndarray], np.ndarray], omega: np.ndarray,
-                    coef: np.ndarray, fixed: np.ndarray, row: bool, free: tuple[float, float],
-                    iters: int = 40) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Exact D-decomposition on grid lines: gain k on the line where det(I + diag(k)L) = 0.
+def _line_candidates(omega: np.ndarray, an: np.ndarray, fixed: np.ndarray, row: bool,
+                     free: tuple[float, float]) -> tuple[np.ndarray, ...]:
+    """Frequency intervals where ``g = Im(α β̄)`` changes sign on a grid line (see below).
 
-    On a grid line one gain is fixed and the determinant is ``α(ω) + k β(ω)``;
-    it vanishes for real ``k`` where ``g = Im(α β̄)`` changes sign (then
-    ``k = −Re(α β̄)/|β|²``).  Sign changes on the frequency grid are refined by
-    the Illinois variant of regula falsi on the loop's own frequency response (or the
-    pencil), until the frequency stops moving (at most ``iters`` steps).
-    Returns (line index, k, ω) of every crossing with ``k`` in ``free``.
+    ``an``: the normalised coefficients on ``omega``.  Returns (line index, interval
+    index, g at both ends) of the sign changes whose linearly interpolated gain is
+    anywhere near the range ``free``.
     """
+    a, b, c, d = an
     # g = Im(α β̄) is a real quadratic in the fixed gain f: q0 + f q1 + f² q2 (all lines at
     # once in real arithmetic)
-    a, b, c, d = _normalised(coef)
     if row:
         q0, q1, q2 = (a * np.conj(b)).imag, (a * np.conj(d) + c * np.conj(b)).imag, \
             (c * np.conj(d)).imag
@@ -886,22 +888,50 @@ def _line_crossings(coefs: Callable[[np.ndarray], np.ndarray], omega: np.ndarray
     hit = (pos[:, :-1] & neg[:, 1:]) | (neg[:, :-1] & pos[:, 1:])
     li, wi = np.nonzero(hit)
     # keep the crossings whose linearly interpolated gain is anywhere near the range
-    a0, b0 = _line_function(coef[:, wi], fixed[li], row, pointwise=True)
-    a1, b1 = _line_function(coef[:, wi + 1], fixed[li], row, pointwise=True)
+    f = fixed[li]
+    al0, be0 = (a[wi] + c[wi] * f, b[wi] + d[wi] * f) if row else \
+        (a[wi] + b[wi] * f, c[wi] + d[wi] * f)
+    al1, be1 = (a[wi + 1] + c[wi + 1] * f, b[wi + 1] + d[wi + 1] * f) if row else \
+        (a[wi + 1] + b[wi + 1] * f, c[wi + 1] + d[wi + 1] * f)
+    ga, gb = g[li, wi], g[li, wi + 1]
     with np.errstate(invalid="ignore", divide="ignore"):
-        t = g[li, wi] / (g[li, wi] - g[li, wi + 1])
-        al = a0 + t * (a1 - a0)
-        be = b0 + t * (b1 - b0)
+        t = ga / (ga - gb)
+        al = al0 + t * (al1 - al0)
+        be = be0 + t * (be1 - be0)
         k_est = -(al * np.conj(be)).real / np.abs(be) ** 2
     span = free[1] - free[0]
     near = np.isfinite(k_est) & (k_est > free[0] - span) & (k_est < free[1] + span)
-    li, wi = li[near], wi[near]
+    return li[near], wi[near], ga[near], gb[near]
+
+
+def _line_crossings(coefs: Callable[[np.ndarray], np.ndarray], omega: np.ndarray,
+                    coef: np.ndarray, g1: np.ndarray, g2: np.ndarray,
+                    free1: tuple[float, float], free2: tuple[float, float],
+                    iters: int = 40) -> tuple[np.ndarray, ...]:
+    """Exact D-decomposition on grid lines: gain k on the line where det(I + diag(k)L) = 0.
+
+    On a grid line one gain is fixed and the determinant is ``α(ω) + k β(ω)``;
+    it vanishes for real ``k`` where ``g = Im(α β̄)`` changes sign (then
+    ``k = −Re(α β̄)/|β|²``).  Sign changes on the frequency grid are refined by
+    the Illinois variant of regula falsi on the loop's own frequency response (or the
+    pencil), until the frequency stops moving (at most ``iters`` steps).  The rows
+    (``k2 = g2[j]``) and the columns (``k1 = g1[i]``) are refined together, one
+    evaluation of ``coefs`` per step for all of them.
+    Returns (line index, k, ω, on a row?) of every crossing with ``k`` in ``free1`` (rows)
+    or ``free2`` (columns).
+    """
+    an = _normalised(coef)
+    rl, rw, rga, rgb = _line_candidates(omega, an, g2, True, free1)
+    cl, cw, cga, cgb = _line_candidates(omega, an, g1, False, free2)
+    li = np.concatenate([rl, cl])
+    wi = np.concatenate([rw, cw])
+    row = np.concatenate([np.ones(rl.size, bool), np.zeros(cl.size, bool)])
     if li.size == 0:
         z = np.zeros(0)
-        return z.astype(int), z, z
+        return z.astype(int), z, z, z.astype(bool)
     wa, wb = omega[wi].copy(), omega[wi + 1].copy()
-    ga, gb = g[li, wi].copy(), g[li, wi + 1].copy()
-    f = fixed[li]
+    ga, gb = np.concatenate([rga, cga]), np.concatenate([rgb, cgb])
+    f = np.where(row, g2[np.where(row, li, 0)], g1[np.where(row, 0, li)])
     last = np.zeros(li.size, int)
     wx = np.where(np.abs(ga) <= np.abs(gb), wa, wb)
     act = np.arange(li.size)                           # crossings not yet converged
@@ -911,7 +941,7 @@ def _line_crossings(coefs: Callable[[np.ndarray], np.ndarray], omega: np.ndarray
             w_new = (a_ * gb_ - b_ * ga_) / (gb_ - ga_)
         w_new = np.where(np.isfinite(w_new), w_new, 0.5 * (a_ + b_))
         w_new = np.clip(w_new, np.minimum(a_, b_), np.maximum(a_, b_))
-        al, be = _line_function(coefs(w_new), f[act], row, pointwise=True)
+        al, be = _line_function(coefs(w_new), f[act], row[act], pointwise=True)
         gx = (al * np.conj(be)).imag
         keep_a = np.sign(gx) != np.sign(ga_)         # root in [wa, wx]: replace b
         nwa, nga = np.where(keep_a, a_, w_new), np.where(keep_a, ga_, gx)
@@ -930,8 +960,10 @@ def _line_crossings(coefs: Callable[[np.ndarray], np.ndarray], omega: np.ndarray
     al, be = _line_function(coefs(wx), f, row, pointwise=True)
     with np.errstate(invalid="ignore", divide="ignore"):
         k = -(al * np.conj(be)).real / np.abs(be) ** 2
-    keep = np.isfinite(k) & (k >= free[0]) & (k <= free[1])
-    return li[keep], k[keep], wx[keep]
+    lo = np.where(row, free1[0], free2[0])
+    hi = np.where(row, free1[1], free2[1])
+    keep = np.isfinite(k) & (k >= lo) & (k <= hi)
+    return li[keep], k[keep], wx[keep], row[keep]
 
 
 def _sweep(view: _LoopView, ch: tuple[int, int], grid: tuple[float, float, float, float],
@@ -965,11 +997,10 @@ def _sweep(view: _LoopView, ch: tuple[int, int], grid: tuple[float, float, float
             Lw = np.concatenate([Lw, view.fr(extra)], axis=2)
     coef = pencil(omega) if pencil is not None else bilinear_coefficients(Lw, ch)
     # exact crossings on every grid line (rows: k2 fixed; columns: k1 fixed)
-    rj, rk, rw = _line_crossings(coefs, omega, coef, g2, True, (g1[0] - h1, g1[-1] + h1))
-    ci, ck, cw = _line_crossings(coefs, omega, coef, g1, False, (g2[0] - h2, g2[-1] + h2))
-    lines = (np.concatenate([rk, g1[ci]]), np.concatenate([g2[rj], ck]),
-             np.concatenate([rw, cw]), np.concatenate([np.ones(rk.size, bool),
-                                                       np.zeros(ck.size, bool)]))
+    li, lk, lw, on_row = _line_crossings(coefs, omega, coef, g1, g2,
+                                         (g1[0] - h1, g1[-1] + h1), (g2[0] - h2, g2[-1] + h2))
+    lines = (np.where(on_row, lk, g1[np.where(on_row, 0, li)]),
+             np.where(on_row, g2[np.where(on_row, li, 0)], lk), lw, on_row)
     # seed the frequency grid with the crossing frequencies, then refine the curves
     seeds = np.unique(lines[2])
     seeds = seeds[~np.isin(seeds, omega)]
