@@ -1165,6 +1165,368 @@ def _representatives(labels: np.ndarray, ncomp: int, cut_h: np.ndarray,
     return np.array(pos, dtype=int).reshape(ncomp, 2)
 
 
+def _conic_parts(view: _LoopView, ch: tuple[int, int], pencil: Any, g1: np.ndarray,
+                 g2: np.ndarray, K1: Any, K2: Any, cuts: bool = True,
+                 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, list[BoundaryCurve],
+                            list[np.ndarray]]:
+    """The boundary curves that are real conics: the real root (``s = 0``; ``z = ±1``),
+    infinity (``det(I + diag(k) D) = 0``) and the curves lying at an undamped mode's ω₀.
+
+    Returns the grid edges they cut and the nodes exactly on one (both all False when
+    ``cuts`` is False), the curves and their points (cells), as the D-decomposition uses
+    them.
+    """
+    n1, n2 = g1.size, g2.size
+    lo1, hi1, lo2, hi2 = g1[0], g1[-1], g2[0], g2[-1]
+    h1, h2 = (hi1 - lo1) / (n1 - 1), (hi2 - lo2) / (n2 - 1)
+    cut_h = np.zeros((n1 - 1, n2), bool)
+    cut_v = np.zeros((n1, n2 - 1), bool)
+    curves: list[BoundaryCurve] = []
+    pts: list[np.ndarray] = []
+    rect = (lo1 - 2 * h1, hi1 + 2 * h1, lo2 - 2 * h2, hi2 + 2 * h2)
+    # real-root and infinity conics
+    conics: list[tuple[np.ndarray, float, str]] = []
+    if view.dt is None:
+        conics.append((_real_coefficients(view.A, view.B, view.C, view.D, 0.0, ch), 0.0, "real"))
+        if np.any(view.D):
+            conics.append((_infinity_coefficients(view.D, ch), math.inf, "infinity"))
+    else:
+        for z, w, kind in ((1.0, 0.0, "real"), (-1.0, math.pi / view.dt, "nyquist")):
+            conics.append((_real_coefficients(view.A, view.B, view.C, view.D, z, ch), w, kind))
+    on_curve = np.zeros((n1, n2), bool)      # nodes exactly on a real-root conic
+    kx, ky = max(abs(lo1), abs(hi1), 1e-300), max(abs(lo2), abs(hi2), 1e-300)
+    mono = np.array([1.0, kx, ky, kx * ky])
+    p_ol = np.abs(view.ol_poles if view.dt is None else np.abs(np.log(
+        view.ol_poles[np.abs(view.ol_poles) > 0]) / view.dt))
+    sigma = 1e-3 * float(np.min(p_ol[p_ol > 1e-9], initial=1.0))
+    # undamped open-loop modes: the curves that lie entirely at their frequency ω₀
+    degenerate = _undamped_conics(pencil, _undamped_frequencies(view)) \
+        if pencil is not None else []
+    for coef, w, kind in conics + degenerate:
+        if kind != "complex":
+            # a conic that vanishes identically marks a fixed (hidden) pole on the boundary:
+            # it is no curve.  Compare with the same determinant a little off the boundary.
+            s0 = 0.0 if kind == "real" and view.dt is None else \
+                (1.0 if kind == "real" else -1.0)
+            shift = sigma if view.dt is None else sigma * view.dt * (1.0 if s0 > 0 else -1.0)
+            ref = _real_coefficients(view.A, view.B, view.C, view.D, s0 + shift, ch) \
+                if kind != "infinity" else coef
+            if np.max(np.abs(coef) * mono) <= 1e-6 * np.max(np.abs(ref) * mono):
+                continue
+        # drop terms at round-off level (e.g. the exact zeros of a gain-zero integrator)
+        term = np.abs(coef) * mono
+        coef = np.where(term < 1e-10 * term.max(), 0.0, coef)
+        if cuts:
+            ch_, cv_ = _cut_from_conic(coef, K1, K2)
+            on_curve |= (coef[0] + coef[1] * K1 + coef[2] * K2 + coef[3] * K1 * K2) == 0
+            cut_h |= ch_
+            cut_v |= cv_
+        for x, y in _conic_polylines(coef, rect, 8 * max(n1, n2)):
+            curves.append(BoundaryCurve(x, y, np.full(x.size, w), kind))
+            pts.append(np.column_stack([(x - lo1) / h1, (y - lo2) / h2]))
+        pts.append(_conic_line_points(coef, g1, g2, lo1, h1, lo2, h2))
+
+    return cut_h, cut_v, on_curve, curves, pts
+
+
+# ---------------------------------------------------------------------------
+# tiny plants: the closed-loop characteristic polynomial in closed form
+
+_TINY_STATES = 4       # at most this many states: Routh–Hurwitz on the grid (continuous loops)
+_TINY_SHIFT = 10.0     # the sure-verdict shifts ±σ, in units of the shared pole tolerance
+
+
+def _characteristic_coefficients(view: _LoopView, ch: tuple[int, int]) -> np.ndarray:
+    """``P`` of shape (4, n + 1): ``p(s; k) = Σ_j (P₀ⱼ + P₁ⱼk₁ + P₂ⱼk₂ + P₃ⱼk₁k₂) sʲ``.
+
+    ``p(s; k) = det [[sI − A, B], [−G C, I + G D]] = det(sI − A) det(I + G L(s))
+    = det(I + G D) det(sI − A_cl(k))`` with ``G = diag(k)`` on the two channels (gain 1
+    elsewhere): a polynomial in ``s`` of degree ``n`` whose coefficients are bilinear in
+    ``(k₁, k₂)`` (each gain multiplies one row).  The four polynomials are interpolated
+    from the block determinants at ``n + 1`` points of a circle (an exact discrete
+    Fourier transform for a polynomial of degree ``n``); the constant terms are the
+    real-root conic (``s = 0``) and the leading ones ``det(I + G D)``, set exactly.
+    """
+    A, B, C, D = view.A, view.B, view.C, view.D
+    n, m = B.shape
+    M = n + 1
+    rho = max(1.0, float(np.max(np.abs(view.ol_poles), initial=0.0)))
+    s = rho * np.exp(2j * np.pi * np.arange(M) / M)
+    rows_k = np.hstack([-C, D]).astype(complex)
+    rows_1 = np.hstack([np.zeros((m, n)), np.eye(m)]).astype(complex)
+    base = np.zeros((M, n + m, n + m), dtype=complex)
+    base[:, :n, :n] = s[:, None, None] * np.eye(n) - A
+    base[:, :n, n:] = B
+    base[:, n:] = rows_1 + rows_k
+    i1, i2 = n + ch[0], n + ch[1]
+    vals = np.empty((4, M), dtype=complex)
+    for q, (r1, r2) in enumerate(((False, False), (True, False), (False, True), (True, True))):
+        Mq = base.copy()
+        Mq[:, i1] = rows_k[ch[0]] if r1 else rows_1[ch[0]]
+        Mq[:, i2] = rows_k[ch[1]] if r2 else rows_1[ch[1]]
+        vals[q] = np.linalg.det(Mq)
+    # c_j = (1/M) Σ_k Φ(ρ w^k) w^{−jk} / ρ^j  (w = e^{2πi/M})
+    P = (np.fft.fft(vals, axis=1) / M).real / rho ** np.arange(M)
+    P[:, 0] = _real_coefficients(A, B, C, D, 0.0, ch)
+    P[:, n] = _infinity_coefficients(D, ch) if n else P[:, n]
+    # terms at round-off level are zero (an integrator's exact zero, a D that vanishes)
+    kx = max(1.0, float(np.max(np.abs(P))))
+    return np.where(np.abs(P) <= 1e-13 * kx, 0.0, P)
+
+
+def _poly_on(P: np.ndarray, x: np.ndarray, y: np.ndarray) -> np.ndarray:
+    """Coefficients (n + 1, …) of ``p(s; k)`` at the gains ``(x, y)`` (any shape)."""
+    return (P[0][:, None] + P[1][:, None] * x.ravel() + P[2][:, None] * y.ravel()
+            + P[3][:, None] * (x * y).ravel()).reshape((P.shape[1],) + np.shape(x))
+
+
+def _poly_grid(P: np.ndarray, g1: np.ndarray, g2: np.ndarray) -> np.ndarray:
+    """:func:`_poly_on` on the whole grid, shape (n + 1, len(g1), len(g2)).
+
+    ``cⱼ = (P₀ⱼ + P₂ⱼk₂) + k₁ (P₁ⱼ + P₃ⱼk₂)``: two operations per coefficient and node.
+    """
+    al = P[0][:, None] + P[2][:, None] * g2[None, :]
+    be = P[1][:, None] + P[3][:, None] * g2[None, :]
+    out = np.multiply(g1[None, :, None], be[:, None, :])
+    out += al[:, None, :]                   # in place: one large array, no temporaries
+    return out
+
+
+def _taylor_shift(c: np.ndarray, t: np.ndarray) -> np.ndarray:
+    """Coefficients (ascending) of ``p(s + t)`` for each column (``t`` one per column)."""
+    a = [c[j].copy() for j in range(c.shape[0] - 1, -1, -1)]   # descending
+    n = len(a) - 1
+    for i in range(n):
+        for j in range(1, n - i + 1):
+            a[j] += t * a[j - 1]
+    return np.array(a[::-1])
+
+
+def _hurwitz(c: np.ndarray) -> np.ndarray:
+    """Every root strictly in the open left half-plane (Liénard–Chipart, degree ≤ 4).
+
+    ``c`` (n + 1, …) ascending coefficients with a non-zero leading one.  With ``cₙ > 0``:
+    ``c₀ > 0`` (n = 1); ``c₀, c₁ > 0`` (n = 2); ``c₀, c₂ > 0`` and ``c₂c₁ > c₃c₀``
+    (n = 3); ``c₀, c₂ > 0`` and ``c₃c₂c₁ > c₁²c₄ + c₃²c₀`` (n = 4).
+    """
+    n = c.shape[0] - 1
+    if not np.all(c[n] > 0):
+        c = c * np.sign(c[n])
+    ok = c[0] > 0
+    if n == 2:
+        ok &= c[1] > 0
+    elif n == 3:
+        ok &= c[2] > 0
+        ok &= c[2] * c[1] > c[3] * c[0]
+    elif n == 4:
+        ok &= c[2] > 0
+        ok &= c[3] * c[2] * c[1] > c[1] * c[1] * c[4] + c[3] * c[3] * c[0]
+    return ok
+
+
+def _hurwitz_pair(c: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """``Δ_{n−1}`` (zero where two roots sum to zero) and ``ω²`` of such a pair ``±jω``.
+
+    Orlando: ``Δ_{n−1} ∝ Π_{i<j}(λᵢ + λⱼ)``; at a pair ``±jω`` on the axis, ``p(jω) = 0``
+    gives ``ω² = c₁/c₃`` (n = 3, 4) or ``c₀/c₂`` (n = 2).  ``ω² ≤ 0`` marks a real pair
+    ``±r`` (no crossing of the boundary).
+    """
+    n = c.shape[0] - 1
+    with np.errstate(divide="ignore", invalid="ignore"):
+        if n == 2:
+            return c[1], c[0] / c[2]
+        if n == 3:
+            return c[2] * c[1] - c[3] * c[0], c[1] / c[3]
+        return c[3] * c[2] * c[1] - c[1] * c[1] * c[4] - c[3] * c[3] * c[0], c[1] / c[3]
+
+
+def _tiny_verdict(view: _LoopView, ch: tuple[int, int], P: np.ndarray, c: np.ndarray,
+                  g1: np.ndarray, g2: np.ndarray) -> tuple[np.ndarray, int]:
+    """Stable at every node: Routh–Hurwitz of ``p(s)`` and of ``p(s − σ)``.
+
+    ``σ = 10 · RTOL · max(1, R)`` with ``R`` a bound on the pole magnitudes (Cauchy's
+    ``1 + max |cⱼ/cₙ|``): at least ten times the shared tolerance that
+    :mod:`aeroftc._stability` puts round the boundary.  Every root left of ``−σ``:
+    stable.  A root at or right of the axis: not stable (unstable, or marginal).  In
+    between — every root left of the axis, one within ``σ`` of it, which is also where
+    round-off could decide — the node's closed-loop eigenvalues decide, classified as
+    everywhere else.  When ``det(I + G D)`` does not depend on the gains (no feedthrough
+    in the two channels) one ``σ`` serves the whole grid (bounded at its corners) and the
+    shift is applied to the coefficients ``P`` once; else ``σ`` is per node.  ``c``: the
+    coefficients (:func:`_poly_grid`) on the grid ``g1 × g2``.  Returns the mask and the
+    number of nodes decided by eigenvalues.
+    """
+    n = c.shape[0] - 1
+    c = c.reshape(n + 1, -1)
+    with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
+        if not np.any(P[1:, n]) and P[0, n] != 0:
+            corners = [(x, y) for x in (g1[0], g1[-1]) for y in (g2[0], g2[-1])]
+            big = max(float(np.max(np.abs(P[0] + P[1] * x + P[2] * y + P[3] * x * y)[:n],
+                                   initial=0.0)) for x, y in corners)
+            sigma = _TINY_SHIFT * _stability.RTOL * (2.0 + big / abs(P[0, n]))
+            shifted = _poly_grid(_taylor_shift(P.T, np.full(4, -sigma)).T, g1, g2)
+            sure = _hurwitz(shifted.reshape(n + 1, -1))
+            left = _hurwitz(c)
+        else:
+            lead = c[n]
+            bound = 1.0 + np.max(np.abs(c[:n] / lead), axis=0, initial=0.0)
+            sig = _TINY_SHIFT * _stability.RTOL * bound
+            ok = np.isfinite(sig) & (lead != 0)
+            sig = np.where(ok, sig, 0.0)
+            sure = ok & _hurwitz(_taylor_shift(c, -sig))
+            left = ~ok | _hurwitz(c)
+    band = left & ~sure
+    nb = int(np.count_nonzero(band))
+    stable = sure
+    if nb:
+        ii, jj = np.unravel_index(np.nonzero(band)[0], (g1.size, g2.size))
+        stable[band] = _spectral_abscissa(view, _full_gains(view, ch, g1[ii], g2[jj])) < 0
+    return stable.reshape(g1.size, g2.size), nb
+
+
+def _tiny_pair_crossings(P: np.ndarray, g1: np.ndarray, g2: np.ndarray,
+                         dl: np.ndarray, iters: int = 60) -> tuple[np.ndarray, ...]:
+    """Exact crossings of the grid lines by the curve of a pair ``±jω`` (``Δ_{n−1} = 0``).
+
+    ``dl`` is ``Δ_{n−1}`` on the grid; on every grid edge where it changes sign its root
+    is found by the Illinois variant of regula falsi (along a grid line the coefficients
+    are affine in the free gain, ``Δ_{n−1}`` a polynomial of degree ≤ n − 1), and kept
+    where ``ω² > 0`` (a pair on the axis, not a real pair ``±r``).
+    Returns (k1, k2, ω, on a row?).
+    """
+    sgn = np.sign(dl)
+    ih, jh = np.nonzero(sgn[:-1, :] * sgn[1:, :] < 0)      # rows: k1 varies, k2 fixed
+    iv, jv = np.nonzero(sgn[:, :-1] * sgn[:, 1:] < 0)      # columns: k2 varies
+    xa = np.concatenate([g1[ih], g1[iv]])
+    xb = np.concatenate([g1[ih + 1], g1[iv]])
+    ya = np.concatenate([g2[jh], g2[jv]])
+    yb = np.concatenate([g2[jh], g2[jv + 1]])
+    row = np.concatenate([np.ones(ih.size, bool), np.zeros(iv.size, bool)])
+    if row.size == 0:
+        z = np.zeros(0)
+        return z, z, z, z.astype(bool)
+
+    ta, tb = np.zeros(row.size), np.ones(row.size)
+    fa = np.concatenate([dl[ih, jh], dl[iv, jv]])
+    fb = np.concatenate([dl[ih + 1, jh], dl[iv, jv + 1]])
+    last = np.zeros(row.size, int)
+    tx = np.where(np.abs(fa) <= np.abs(fb), ta, tb)
+    act = np.arange(row.size)
+    for _ in range(iters):
+        a_, b_, fa_, fb_ = ta[act], tb[act], fa[act], fb[act]
+        with np.errstate(invalid="ignore", divide="ignore"):
+            t = (a_ * fb_ - b_ * fa_) / (fb_ - fa_)
+        t = np.clip(np.where(np.isfinite(t), t, 0.5 * (a_ + b_)), a_, b_)
+        x = xa[act] + t * (xb[act] - xa[act])
+        y = ya[act] + t * (yb[act] - ya[act])
+        fx = _hurwitz_pair(_poly_on(P, x, y))[0]
+        keep_a = np.sign(fx) != np.sign(fa_)
+        nta, nfa = np.where(keep_a, a_, t), np.where(keep_a, fa_, fx)
+        ntb, nfb = np.where(keep_a, t, b_), np.where(keep_a, fx, fb_)
+        la = last[act]
+        nfa = np.where(keep_a & (la == 1), nfa / 2, nfa)
+        nfb = np.where(~keep_a & (la == -1), nfb / 2, nfb)
+        last[act] = np.where(keep_a, 1, -1)
+        ta[act], fa[act], tb[act], fb[act] = nta, nfa, ntb, nfb
+        done = (np.abs(t - tx[act]) <= 1e-15) | (fx == 0)
+        tx[act] = t
+        act = act[~done]
+        if act.size == 0:
+            break
+    k1 = xa + tx * (xb - xa)
+    k2 = ya + tx * (yb - ya)
+    _, w2 = _hurwitz_pair(_poly_on(P, k1, k2))
+    keep = np.isfinite(w2) & (w2 > 0)
+    return k1[keep], k2[keep], np.sqrt(w2[keep]), row[keep]
+
+
+def _common_roots(P: np.ndarray) -> int:
+    """Roots shared by the four polynomials of ``P``: closed-loop poles no gain moves."""
+    rows = [r for r in P if np.any(r)]
+    if not rows:
+        return 0
+    deg = [int(np.max(np.nonzero(r)[0])) for r in rows]
+    ref = rows[int(np.argmax(deg))]
+    mu = np.roots(ref[::-1])
+    if mu.size == 0:
+        return 0
+    scale = np.abs(mu)[None, :] ** np.arange(P.shape[1])[:, None]      # |μ|^j
+    common = np.ones(mu.size, bool)
+    for r in rows:
+        val = np.abs(np.polyval(r[::-1], mu))
+        common &= val <= 1e-8 * (np.abs(r) @ scale)
+    return int(common.sum())
+
+
+def _tiny_region(view: _LoopView, ch: tuple[int, int], g1: np.ndarray, g2: np.ndarray,
+                 undamped: bool) -> dict[str, Any]:
+    """The domain of a continuous loop with at most :data:`_TINY_STATES` states, in closed form.
+
+    The closed-loop characteristic polynomial ``p(s; k)`` (:func:`_characteristic_coefficients`)
+    is evaluated at every node and its roots placed by Routh–Hurwitz
+    (:func:`_tiny_verdict`); no frequency sweep.  The boundary is the same
+    D-decomposition: the real-root and infinity conics (:func:`_conic_parts`) and the
+    curve of a pair ``±jω`` on the axis, ``Δ_{n−1}(k) = 0`` with ``ω² > 0``
+    (:func:`_tiny_pair_crossings`: its exact crossings of every grid line; the curve
+    through them from the bilinear equation at those frequencies).  Regions: the
+    connected sets of nodes with one sign of ``p(0; k)``, of ``det(I + G D)``, of
+    ``Δ_{n−1}`` (where ``ω² > 0``) and one verdict.
+    """
+    n1, n2 = g1.size, g2.size
+    lo1, lo2 = g1[0], g2[0]
+    h1, h2 = (g1[-1] - lo1) / (n1 - 1), (g2[-1] - lo2) / (n2 - 1)
+    P = _characteristic_coefficients(view, ch)
+    n = P.shape[1] - 1
+    c = _poly_grid(P, g1, g2)
+    stable, n_eig = _tiny_verdict(view, ch, P, c, g1, g2)
+
+    def at(w: np.ndarray) -> np.ndarray:       # the four polynomials at s = jω
+        return P @ np.vander(1j * np.asarray(w, dtype=float), n + 1, increasing=True).T
+
+    _, _, _, curves, pts = _conic_parts(view, ch, at if undamped else None, g1, g2, None,
+                                        None, cuts=False)
+    code = (c[0] >= 0).astype(np.int8) + 2 * (c[n] >= 0) + 4 * stable
+    omega = np.zeros(0)
+    if n >= 2:
+        dl, w2 = _hurwitz_pair(c)
+        dl = np.where(np.isfinite(w2) & (w2 > 0), dl, 0.0)
+        code = code + 8 * np.sign(dl).astype(np.int8) + 8
+        k1c, k2c, wc, _ = _tiny_pair_crossings(P, g1, g2, dl)
+        pts.append(np.column_stack([(k1c - lo1) / h1, (k2c - lo2) / h2]))
+        # the curve through the crossings: both solutions of the bilinear equation at the
+        # crossing frequencies, continued slot by slot, split where they leave the grid
+        omega = np.unique(wc)
+        if omega.size >= 2:
+            sk1, sk2 = _solve_bilinear(at(omega))
+            u, v = _track(*_cells(sk1, sk2, lo1, h1, lo2, h2))
+            win = (u > -2) & (u < n1 + 1) & (v > -2) & (v < n2 + 1)
+            for sl in range(2):
+                with np.errstate(invalid="ignore"):
+                    length = np.hypot(np.diff(u[:, sl]), np.diff(v[:, sl]))
+                    good = np.isfinite(length) & (length <= 1.5) & win[:-1, sl] & win[1:, sl]
+                ok = np.concatenate([good, [False]])
+                starts = np.nonzero(ok & ~np.concatenate([[False], ok[:-1]]))[0]
+                ends = np.nonzero(ok & ~np.concatenate([ok[1:], [False]]))[0] + 2
+                for st, en in zip(starts, ends, strict=True):
+                    curves.append(BoundaryCurve(lo1 + h1 * u[st:en, sl], lo2 + h2 * v[st:en, sl],
+                                                omega[st:en].copy(), "complex"))
+    # regions: connected sets of one code
+    labels = np.empty((n1, n2), dtype=np.int64)
+    ncomp = 0
+    for val in np.nonzero(np.bincount(code.ravel()))[0]:
+        lab, k = scipy.ndimage.label(code == val)
+        np.copyto(labels, lab + (ncomp - 1), where=lab > 0)
+        ncomp += k
+    # a node of each region: its first in the grid's order
+    first = np.full(ncomp, n1 * n2)
+    np.minimum.at(first, labels.ravel(), np.arange(n1 * n2))
+    reps = np.column_stack(np.unravel_index(first, (n1, n2)))
+    return {"stable": stable, "labels": labels, "reps": reps,
+            "region_stable": stable[reps[:, 0], reps[:, 1]], "curves": curves, "pts": pts,
+            "omega": omega, "n_eig": n_eig, "degree": n,
+            "common": _common_roots(P) if undamped else 0}
+
+
 # ---------------------------------------------------------------------------
 # the public function
 
@@ -1243,157 +1605,132 @@ def stability_region(
 
     t0 = time.perf_counter()
     undamped = _pole_counts(view)[2]
+    tiny = view.dt is None and not view.has_delay and 1 <= view.A.shape[0] <= _TINY_STATES
     pencil: Any = None
-    if undamped:
+    if undamped and not tiny:
         if view.dt is not None or not view.has_delay:
             pencil = _PencilCoefficients(view.A, view.B, view.C, view.D, ch, view.dt)
         elif hasattr(view.loop, "plant") and hasattr(view.loop, "controller"):
             pencil = _DelayedBlockCoefficients(view.loop, ch)
-    sw = _sweep(view, ch, (lo1, h1, lo2, h2), n1, n2, pencil)
-    K1, K2 = np.meshgrid(g1, g2, indexing="ij")
-    cut_h = np.zeros((n1 - 1, n2), bool)
-    cut_v = np.zeros((n1, n2 - 1), bool)
-    curves: list[BoundaryCurve] = []
-    pts: list[np.ndarray] = []
-    rect = (lo1 - 2 * h1, hi1 + 2 * h1, lo2 - 2 * h2, hi2 + 2 * h2)
-
-    # real-root and infinity conics
-    conics: list[tuple[np.ndarray, float, str]] = []
-    if view.dt is None:
-        conics.append((_real_coefficients(view.A, view.B, view.C, view.D, 0.0, ch), 0.0, "real"))
-        if np.any(view.D):
-            conics.append((_infinity_coefficients(view.D, ch), math.inf, "infinity"))
+    sw: _Sweep | None = None
+    K1: Any = None
+    K2: Any = None
+    if tiny:
+        # a tiny plant: the characteristic polynomial in closed form, no frequency sweep
+        tr = _tiny_region(view, ch, g1, g2, undamped)
+        stable, labels, reps = tr["stable"], tr["labels"], tr["reps"]
+        region_stable, curves, pts = tr["region_stable"], tr["curves"], tr["pts"]
+        omega, unresolved = tr["omega"], 0
+        note = (f"closed form ({tr['degree']} states): det(sI − A) det(I + diag(k) L(s)), the "
+                "closed-loop characteristic polynomial, at every grid point, its roots placed "
+                f"by Routh–Hurwitz ({tr['n_eig']} point(s) with a pole near the boundary by "
+                "their eigenvalues)"
+                + (f"; {tr['common']} closed-loop pole(s) the two gains cannot move"
+                   if tr["common"] else ""))
     else:
-        for z, w, kind in ((1.0, 0.0, "real"), (-1.0, math.pi / view.dt, "nyquist")):
-            conics.append((_real_coefficients(view.A, view.B, view.C, view.D, z, ch), w, kind))
-    on_curve = np.zeros((n1, n2), bool)      # nodes exactly on a real-root conic
-    kx, ky = max(abs(lo1), abs(hi1), 1e-300), max(abs(lo2), abs(hi2), 1e-300)
-    mono = np.array([1.0, kx, ky, kx * ky])
-    p_ol = np.abs(view.ol_poles if view.dt is None else np.abs(np.log(
-        view.ol_poles[np.abs(view.ol_poles) > 0]) / view.dt))
-    sigma = 1e-3 * float(np.min(p_ol[p_ol > 1e-9], initial=1.0))
-    # undamped open-loop modes: the curves that lie entirely at their frequency ω₀
-    degenerate = _undamped_conics(pencil, _undamped_frequencies(view)) \
-        if pencil is not None else []
-    for coef, w, kind in conics + degenerate:
-        if kind != "complex":
-            # a conic that vanishes identically marks a fixed (hidden) pole on the boundary:
-            # it is no curve.  Compare with the same determinant a little off the boundary.
-            s0 = 0.0 if kind == "real" and view.dt is None else \
-                (1.0 if kind == "real" else -1.0)
-            shift = sigma if view.dt is None else sigma * view.dt * (1.0 if s0 > 0 else -1.0)
-            ref = _real_coefficients(view.A, view.B, view.C, view.D, s0 + shift, ch) \
-                if kind != "infinity" else coef
-            if np.max(np.abs(coef) * mono) <= 1e-6 * np.max(np.abs(ref) * mono):
-                continue
-        # drop terms at round-off level (e.g. the exact zeros of a gain-zero integrator)
-        term = np.abs(coef) * mono
-        coef = np.where(term < 1e-10 * term.max(), 0.0, coef)
-        ch_, cv_ = _cut_from_conic(coef, K1, K2)
-        on_curve |= (coef[0] + coef[1] * K1 + coef[2] * K2 + coef[3] * K1 * K2) == 0
-        cut_h |= ch_
-        cut_v |= cv_
-        for x, y in _conic_polylines(coef, rect, 8 * max(n1, n2)):
-            curves.append(BoundaryCurve(x, y, np.full(x.size, w), kind))
-            pts.append(np.column_stack([(x - lo1) / h1, (y - lo2) / h2]))
-        pts.append(_conic_line_points(coef, g1, g2, lo1, h1, lo2, h2))
+        sw = _sweep(view, ch, (lo1, h1, lo2, h2), n1, n2, pencil)
+        K1, K2 = np.meshgrid(g1, g2, indexing="ij")
+        cut_h, cut_v, on_curve, curves, pts = _conic_parts(view, ch, pencil, g1, g2, K1, K2)
 
-    # complex crossings
-    sk1, sk2 = _solve_bilinear(sw.coef)
-    u, v = _cells(sk1, sk2, lo1, h1, lo2, h2)
-    u, v = _track(u, v)
-    sw_k1 = lo1 + h1 * u
-    sw_k2 = lo2 + h2 * v
-    unresolved = 0
-    seg_p, seg_q = [], []
-    win = (u > -2) & (u < n1 + 1) & (v > -2) & (v < n2 + 1)
-    for s in range(2):
-        a_u, a_v, b_u, b_v = u[:-1, s], v[:-1, s], u[1:, s], v[1:, s]
-        with np.errstate(invalid="ignore"):
-            length = np.hypot(a_u - b_u, a_v - b_v)
-            valid = np.isfinite(length)
-            near = valid & (win[:-1, s] | win[1:, s])
-            good = near & (length <= _SEG_JUMP)
-        unresolved += int(np.count_nonzero(near & (length > _SEG_JUMP) &
-                                           (win[:-1, s] & win[1:, s])))
-        seg_p.append(np.column_stack([a_u[good], a_v[good]]))
-        seg_q.append(np.column_stack([b_u[good], b_v[good]]))
-        # polylines: runs of consecutive good segments
-        ok = np.concatenate([good, [False]])
-        starts = np.nonzero(ok & ~np.concatenate([[False], ok[:-1]]))[0]
-        for st in starts:
-            en = st
-            while ok[en]:
-                en += 1
-            sl = slice(st, en + 1)
-            curves.append(BoundaryCurve(sw_k1[sl, s].copy(), sw_k2[sl, s].copy(),
-                                        sw.omega[sl].copy(), "complex"))
-            pts.append(np.column_stack([u[sl, s], v[sl, s]]))
-    # turning points: both slots valid on one side of an interval, neither on the other
-    fin = np.isfinite(u)
-    both = fin[:, 0] & fin[:, 1]
-    none = ~fin[:, 0] & ~fin[:, 1]
-    for i in np.nonzero((both[:-1] & none[1:]) | (none[:-1] & both[1:]))[0]:
-        r = i if both[i] else i + 1
-        if math.hypot(u[r, 0] - u[r, 1], v[r, 0] - v[r, 1]) <= _SEG_JUMP and win[r].any():
-            seg_p.append(np.array([[u[r, 0], v[r, 0]]]))
-            seg_q.append(np.array([[u[r, 1], v[r, 1]]]))
-    # exact crossings of the grid lines
-    lk1, lk2, _, on_row = sw.lines
-    lu, lv = (lk1 - lo1) / h1, (lk2 - lo2) / h2
-    i = np.floor(lu[on_row]).astype(int)
-    j = np.rint(lv[on_row]).astype(int)
-    ok = (i >= 0) & (i <= n1 - 2)
-    cut_h[i[ok], j[ok]] = True
-    i = np.rint(lu[~on_row]).astype(int)
-    j = np.floor(lv[~on_row]).astype(int)
-    ok = (j >= 0) & (j <= n2 - 2)
-    cut_v[i[ok], j[ok]] = True
-    pts.append(np.column_stack([lu, lv]))
-    P = np.concatenate(seg_p) if seg_p else np.zeros((0, 2))
-    Q = np.concatenate(seg_q) if seg_q else np.zeros((0, 2))
-    if P.shape[0]:
-        ch_, cv_ = _cut_from_segments(P[:, 0], P[:, 1], Q[:, 0], Q[:, 1], n1, n2)
-        cut_h |= ch_
-        cut_v |= cv_
-        pts.append(P)
-        pts.append(Q)
+        # complex crossings
+        sk1, sk2 = _solve_bilinear(sw.coef)
+        u, v = _cells(sk1, sk2, lo1, h1, lo2, h2)
+        u, v = _track(u, v)
+        sw_k1 = lo1 + h1 * u
+        sw_k2 = lo2 + h2 * v
+        unresolved = 0
+        seg_p, seg_q = [], []
+        win = (u > -2) & (u < n1 + 1) & (v > -2) & (v < n2 + 1)
+        for s in range(2):
+            a_u, a_v, b_u, b_v = u[:-1, s], v[:-1, s], u[1:, s], v[1:, s]
+            with np.errstate(invalid="ignore"):
+                length = np.hypot(a_u - b_u, a_v - b_v)
+                valid = np.isfinite(length)
+                near = valid & (win[:-1, s] | win[1:, s])
+                good = near & (length <= _SEG_JUMP)
+            unresolved += int(np.count_nonzero(near & (length > _SEG_JUMP) &
+                                               (win[:-1, s] & win[1:, s])))
+            seg_p.append(np.column_stack([a_u[good], a_v[good]]))
+            seg_q.append(np.column_stack([b_u[good], b_v[good]]))
+            # polylines: runs of consecutive good segments
+            ok = np.concatenate([good, [False]])
+            starts = np.nonzero(ok & ~np.concatenate([[False], ok[:-1]]))[0]
+            for st in starts:
+                en = st
+                while ok[en]:
+                    en += 1
+                sl = slice(st, en + 1)
+                curves.append(BoundaryCurve(sw_k1[sl, s].copy(), sw_k2[sl, s].copy(),
+                                            sw.omega[sl].copy(), "complex"))
+                pts.append(np.column_stack([u[sl, s], v[sl, s]]))
+        # turning points: both slots valid on one side of an interval, neither on the other
+        fin = np.isfinite(u)
+        both = fin[:, 0] & fin[:, 1]
+        none = ~fin[:, 0] & ~fin[:, 1]
+        for i in np.nonzero((both[:-1] & none[1:]) | (none[:-1] & both[1:]))[0]:
+            r = i if both[i] else i + 1
+            if math.hypot(u[r, 0] - u[r, 1], v[r, 0] - v[r, 1]) <= _SEG_JUMP and win[r].any():
+                seg_p.append(np.array([[u[r, 0], v[r, 0]]]))
+                seg_q.append(np.array([[u[r, 1], v[r, 1]]]))
+        # exact crossings of the grid lines
+        lk1, lk2, _, on_row = sw.lines
+        lu, lv = (lk1 - lo1) / h1, (lk2 - lo2) / h2
+        i = np.floor(lu[on_row]).astype(int)
+        j = np.rint(lv[on_row]).astype(int)
+        ok = (i >= 0) & (i <= n1 - 2)
+        cut_h[i[ok], j[ok]] = True
+        i = np.rint(lu[~on_row]).astype(int)
+        j = np.floor(lv[~on_row]).astype(int)
+        ok = (j >= 0) & (j <= n2 - 2)
+        cut_v[i[ok], j[ok]] = True
+        pts.append(np.column_stack([lu, lv]))
+        P = np.concatenate(seg_p) if seg_p else np.zeros((0, 2))
+        Q = np.concatenate(seg_q) if seg_q else np.zeros((0, 2))
+        if P.shape[0]:
+            ch_, cv_ = _cut_from_segments(P[:, 0], P[:, 1], Q[:, 0], Q[:, 1], n1, n2)
+            cut_h |= ch_
+            cut_v |= cv_
+            pts.append(P)
+            pts.append(Q)
 
-    ncomp, labels = _components(cut_h, cut_v)
-    reps = _representatives(labels, ncomp, cut_h, cut_v)
-    # a region made of nodes exactly on a real-root conic has a pole at s = 0 (z = ±1):
-    # not asymptotically stable, no test needed (e.g. the axis k = 0 of a channel with an
-    # integrator)
-    region_stable = np.zeros(ncomp, bool)
-    pure = scipy.ndimage.minimum(on_curve.astype(int), labels, index=np.arange(ncomp))
-    test = np.asarray(pure, dtype=float) == 0
-    if test.any():
-        gains = _full_gains(view, ch, g1[reps[test, 0]], g2[reps[test, 1]])
-        region_stable[test] = _spectral_abscissa(view, gains) < 0
-    stable = region_stable[labels]
-    note = ""
-    if pencil is not None:
-        note = ("the open loop has undamped poles on the stability boundary away from s = 0 "
-                "(z = 1): the D-decomposition used det(sI − A) det(I + diag(k) L), which stays "
-                "finite there" + (" (exact delays)" if view.has_delay and view.dt is None
-                                  else "")
-                + (f"; {pencil.common} closed-loop pole(s) the two gains cannot move"
-                   if pencil.common else ""))
-    elif undamped:
-        # An undamped open-loop mode with a continuous delay (the state space has only a Padé
-        # approximant): det(I + L) is infinite at that frequency and the D-decomposition from
-        # L(jω) can miss the boundary curve through it, merging two regions.  Use the
-        # closed-loop poles at every node instead, and add the mask's own edges.
-        gains = _full_gains(view, ch, K1.ravel(), K2.ravel())
-        stable = (_spectral_abscissa(view, gains) < 0).reshape(n1, n2)
-        ei, ej = np.nonzero(stable[1:] != stable[:-1])
-        fi, fj = np.nonzero(stable[:, 1:] != stable[:, :-1])
-        pts.append(np.column_stack([np.r_[ei + 0.5, fi], np.r_[ej, fj + 0.5]]))
-        note = ("the open loop has undamped poles on the stability boundary away from s = 0 "
-                "and a delay; the mask comes from the closed-loop poles (Padé delays) at every "
-                "grid point, not from the D-decomposition")
+        ncomp, labels = _components(cut_h, cut_v)
+        reps = _representatives(labels, ncomp, cut_h, cut_v)
+        # a region made of nodes exactly on a real-root conic has a pole at s = 0 (z = ±1):
+        # not asymptotically stable, no test needed (e.g. the axis k = 0 of a channel with an
+        # integrator)
+        region_stable = np.zeros(ncomp, bool)
+        pure = scipy.ndimage.minimum(on_curve.astype(int), labels, index=np.arange(ncomp))
+        test = np.asarray(pure, dtype=float) == 0
+        if test.any():
+            gains = _full_gains(view, ch, g1[reps[test, 0]], g2[reps[test, 1]])
+            region_stable[test] = _spectral_abscissa(view, gains) < 0
+        stable = region_stable[labels]
+        note = ""
+        if pencil is not None:
+            note = ("the open loop has undamped poles on the stability boundary away from s = 0 "
+                    "(z = 1): the D-decomposition used det(sI − A) det(I + diag(k) L), which stays "
+                    "finite there" + (" (exact delays)" if view.has_delay and view.dt is None
+                                      else "")
+                    + (f"; {pencil.common} closed-loop pole(s) the two gains cannot move"
+                       if pencil.common else ""))
+        elif undamped:
+            # An undamped open-loop mode with a continuous delay (the state space has only a Padé
+            # approximant): det(I + L) is infinite at that frequency and the D-decomposition from
+            # L(jω) can miss the boundary curve through it, merging two regions.  Use the
+            # closed-loop poles at every node instead, and add the mask's own edges.
+            gains = _full_gains(view, ch, K1.ravel(), K2.ravel())
+            stable = (_spectral_abscissa(view, gains) < 0).reshape(n1, n2)
+            ei, ej = np.nonzero(stable[1:] != stable[:-1])
+            fi, fj = np.nonzero(stable[:, 1:] != stable[:, :-1])
+            pts.append(np.column_stack([np.r_[ei + 0.5, fi], np.r_[ej, fj + 0.5]]))
+            note = ("the open loop has undamped poles on the stability boundary away from s = 0 "
+                    "and a delay; the mask comes from the closed-loop poles (Padé delays) at every "
+                    "grid point, not from the D-decomposition")
+        omega = sw.omega
     ill = np.zeros((n1, n2), bool)
     if np.any(view.D):
+        if K1 is None:
+            K1, K2 = np.meshgrid(g1, g2, indexing="ij")
         # gains where I + diag(k) D is singular: an algebraic loop, ill-posed (a pole at
         # infinity); never stable, and said so
         ci = _infinity_coefficients(view.D, ch)
@@ -1413,10 +1750,14 @@ def stability_region(
         k1=g1, k2=g2, stable=stable, boundary=tuple(curves), channels=ch,
         channel_names=(view.names[ch[0]], view.names[ch[1]]), labels=labels,
         region_points=np.column_stack([g1[reps[:, 0]], g2[reps[:, 1]]]),
-        region_stable=region_stable, omega=sw.omega, methods={},
+        region_stable=region_stable, omega=omega, methods={},
         discrete=view.dt is not None, seconds=seconds, unresolved=unresolved,
         boundary_points=allpts * np.array([h1, h2]) + np.array([lo1, lo2]), note=note)
-    mgrid = _method_grid(view, sw) if methods else None
+    mgrid = None
+    if methods:
+        if sw is None:
+            sw = _sweep(view, ch, (lo1, h1, lo2, h2), n1, n2, pencil)
+        mgrid = _method_grid(view, sw)
     for mname in methods:
         for dom in _run_method(mname, view, ch, g1, g2, mgrid):
             if ill.any() and dom.stable[ill].any():
