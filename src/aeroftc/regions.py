@@ -1307,7 +1307,8 @@ def _hurwitz(c: np.ndarray) -> np.ndarray:
 
     ``c`` (n + 1, …) ascending coefficients with a non-zero leading one.  With ``cₙ > 0``:
     ``c₀ > 0`` (n = 1); ``c₀, c₁ > 0`` (n = 2); ``c₀, c₂ > 0`` and ``c₂c₁ > c₃c₀``
-    (n = 3); ``c₀, c₂ > 0`` and ``c₃c₂c₁ > c₁²c₄ + c₃²c₀`` (n = 4).
+    (n = 3); ``c₀, c₂, c₃ > 0`` and ``c₃c₂c₁ > c₁²c₄ + c₃²c₀`` (n = 4): the alternate
+    coefficients and the Hurwitz determinants ``Δ_{n−1}, Δ_{n−3}, …`` positive.
     """
     n = c.shape[0] - 1
     if not np.all(c[n] > 0):
@@ -1320,6 +1321,7 @@ def _hurwitz(c: np.ndarray) -> np.ndarray:
         ok &= c[2] * c[1] > c[3] * c[0]
     elif n == 4:
         ok &= c[2] > 0
+        ok &= c[3] > 0
         ok &= c[3] * c[2] * c[1] > c[1] * c[1] * c[4] + c[3] * c[3] * c[0]
     return ok
 
@@ -1470,7 +1472,9 @@ def _tiny_region(view: _LoopView, ch: tuple[int, int], g1: np.ndarray, g2: np.nd
     (:func:`_tiny_pair_crossings`: its exact crossings of every grid line; the curve
     through them from the bilinear equation at those frequencies).  Regions: the
     connected sets of nodes with one sign of ``p(0; k)``, of ``det(I + G D)``, of
-    ``Δ_{n−1}`` (where ``ω² > 0``) and one verdict.
+    ``Δ_{n−1}`` and one verdict (``Δ_{n−1}`` vanishes also on a real pair ``±r``, inside
+    the unstable set: that curve is no boundary, but it may split an unstable region in
+    two).  The mask is decided at every node, not one node per region.
     """
     n1, n2 = g1.size, g2.size
     lo1, lo2 = g1[0], g2[0]
@@ -1488,9 +1492,10 @@ def _tiny_region(view: _LoopView, ch: tuple[int, int], g1: np.ndarray, g2: np.nd
     code = (c[0] >= 0).astype(np.int8) + 2 * (c[n] >= 0) + 4 * stable
     omega = np.zeros(0)
     if n >= 2:
-        dl, w2 = _hurwitz_pair(c)
-        dl = np.where(np.isfinite(w2) & (w2 > 0), dl, 0.0)
-        code = code + 8 * np.sign(dl).astype(np.int8) + 8
+        # Δ_{n−1} vanishes also on a real pair ±r (ω² < 0, inside the unstable set): such
+        # a curve is no boundary; its crossings are dropped below, it may split a region
+        dl = _hurwitz_pair(c)[0]
+        code = code + 8 * (dl >= 0)
         k1c, k2c, wc, _ = _tiny_pair_crossings(P, g1, g2, dl)
         pts.append(np.column_stack([(k1c - lo1) / h1, (k2c - lo2) / h2]))
         # the curve through the crossings: both solutions of the bilinear equation at the
