@@ -1233,7 +1233,8 @@ def _conic_parts(view: _LoopView, ch: tuple[int, int], pencil: Any, g1: np.ndarr
 # tiny plants: the closed-loop characteristic polynomial in closed form
 
 _TINY_STATES = 4       # at most this many states: Routh–Hurwitz on the grid (continuous loops)
-_TINY_SHIFT = 10.0     # the sure-verdict shifts ±σ, in units of the shared pole tolerance
+_TINY_SHIFT = 10.0     # the sure-verdict shift σ, in units of the shared pole tolerance
+_TINY_BLOCK = 65536    # grid nodes per block of the closed-form path
 
 
 def _characteristic_coefficients(view: _LoopView, ch: tuple[int, int]) -> np.ndarray:
@@ -1342,8 +1343,23 @@ def _hurwitz_pair(c: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         return c[3] * c[2] * c[1] - c[1] * c[1] * c[4] - c[3] * c[3] * c[0], c[1] / c[3]
 
 
-def _tiny_verdict(view: _LoopView, ch: tuple[int, int], P: np.ndarray, c: np.ndarray,
-                  g1: np.ndarray, g2: np.ndarray) -> tuple[np.ndarray, int]:
+def _tiny_shifted(P: np.ndarray, g1: np.ndarray, g2: np.ndarray) -> np.ndarray | None:
+    """``P`` of ``p(s − σ)`` with one ``σ`` for the whole grid (see :func:`_tiny_verdict`).
+
+    None when ``det(I + G D)`` depends on the gains (then ``σ`` is taken per node).
+    """
+    n = P.shape[1] - 1
+    if np.any(P[1:, n]) or P[0, n] == 0:
+        return None
+    corners = [(x, y) for x in (g1[0], g1[-1]) for y in (g2[0], g2[-1])]
+    big = max(float(np.max(np.abs(P[0] + P[1] * x + P[2] * y + P[3] * x * y)[:n],
+                           initial=0.0)) for x, y in corners)
+    sigma = _TINY_SHIFT * _stability.RTOL * (2.0 + big / abs(P[0, n]))
+    return _taylor_shift(P.T, np.full(4, -sigma)).T
+
+
+def _tiny_verdict(view: _LoopView, ch: tuple[int, int], shifted_P: np.ndarray | None,
+                  c: np.ndarray, g1: np.ndarray, g2: np.ndarray) -> tuple[np.ndarray, int]:
     """Stable at every node: Routh–Hurwitz of ``p(s)`` and of ``p(s − σ)``.
 
     ``σ = 10 · RTOL · max(1, R)`` with ``R`` a bound on the pole magnitudes (Cauchy's
@@ -1354,20 +1370,16 @@ def _tiny_verdict(view: _LoopView, ch: tuple[int, int], P: np.ndarray, c: np.nda
     round-off could decide — the node's closed-loop eigenvalues decide, classified as
     everywhere else.  When ``det(I + G D)`` does not depend on the gains (no feedthrough
     in the two channels) one ``σ`` serves the whole grid (bounded at its corners) and the
-    shift is applied to the coefficients ``P`` once; else ``σ`` is per node.  ``c``: the
-    coefficients (:func:`_poly_grid`) on the grid ``g1 × g2``.  Returns the mask and the
-    number of nodes decided by eigenvalues.
+    shift is applied to the coefficients ``P`` once (``shifted_P``, :func:`_tiny_shifted`);
+    else ``σ`` is per node.  ``c``: the coefficients (:func:`_poly_grid`) on the grid
+    ``g1 × g2`` (a block of rows).  Returns the mask and the number of nodes decided by
+    eigenvalues.
     """
     n = c.shape[0] - 1
     c = c.reshape(n + 1, -1)
     with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
-        if not np.any(P[1:, n]) and P[0, n] != 0:
-            corners = [(x, y) for x in (g1[0], g1[-1]) for y in (g2[0], g2[-1])]
-            big = max(float(np.max(np.abs(P[0] + P[1] * x + P[2] * y + P[3] * x * y)[:n],
-                                   initial=0.0)) for x, y in corners)
-            sigma = _TINY_SHIFT * _stability.RTOL * (2.0 + big / abs(P[0, n]))
-            shifted = _poly_grid(_taylor_shift(P.T, np.full(4, -sigma)).T, g1, g2)
-            sure = _hurwitz(shifted.reshape(n + 1, -1))
+        if shifted_P is not None:
+            sure = _hurwitz(_poly_grid(shifted_P, g1, g2).reshape(n + 1, -1))
             left = _hurwitz(c)
         else:
             lead = c[n]
@@ -1391,8 +1403,9 @@ def _tiny_pair_crossings(P: np.ndarray, g1: np.ndarray, g2: np.ndarray,
     """Exact crossings of the grid lines by the curve of a pair ``±jω`` (``Δ_{n−1} = 0``).
 
     ``dl`` is ``Δ_{n−1}`` on the grid; on every grid edge where it changes sign its root
-    is found by the Illinois variant of regula falsi (along a grid line the coefficients
-    are affine in the free gain, ``Δ_{n−1}`` a polynomial of degree ≤ n − 1), and kept
+    is found (along a grid line the coefficients are affine in the free gain, so
+    ``Δ_{n−1}`` is a polynomial of degree ≤ n − 1: in closed form for n ≤ 3, by the
+    Illinois variant of regula falsi for n = 4), and kept
     where ``ω² > 0`` (a pair on the axis, not a real pair ``±r``).
     Returns (k1, k2, ω, on a row?).
     """
@@ -1414,6 +1427,22 @@ def _tiny_pair_crossings(P: np.ndarray, g1: np.ndarray, g2: np.ndarray,
     last = np.zeros(row.size, int)
     tx = np.where(np.abs(fa) <= np.abs(fb), ta, tb)
     act = np.arange(row.size)
+    if P.shape[1] <= 4:
+        # n ≤ 3: Δ_{n−1}(t) = q₀ + q₁t + q₂t² along the edge (from t = 0, ½, 1); its one
+        # root in [0, 1] in closed form (the form without cancellation)
+        fm = _hurwitz_pair(_poly_on(P, 0.5 * (xa + xb), 0.5 * (ya + yb)))[0]
+        q2 = 2.0 * (fa - 2.0 * fm + fb)
+        q1 = fb - fa - q2
+        with np.errstate(invalid="ignore", divide="ignore"):
+            sq = np.sqrt(np.maximum(q1 * q1 - 4.0 * fa * q2, 0.0))
+            den = -q1 - np.where(q1 >= 0, 1.0, -1.0) * sq
+            t1 = 2.0 * fa / den
+            t2 = den / (2.0 * q2)
+            lin = fa / (fa - fb)
+        ok1 = np.isfinite(t1) & (t1 >= 0) & (t1 <= 1)
+        ok2 = np.isfinite(t2) & (t2 >= 0) & (t2 <= 1)
+        tx = np.clip(np.where(ok1, t1, np.where(ok2, t2, lin)), 0.0, 1.0)
+        iters = 0
     for _ in range(iters):
         a_, b_, fa_, fb_ = ta[act], tb[act], fa[act], fb[act]
         with np.errstate(invalid="ignore", divide="ignore"):
@@ -1481,21 +1510,38 @@ def _tiny_region(view: _LoopView, ch: tuple[int, int], g1: np.ndarray, g2: np.nd
     h1, h2 = (g1[-1] - lo1) / (n1 - 1), (g2[-1] - lo2) / (n2 - 1)
     P = _characteristic_coefficients(view, ch)
     n = P.shape[1] - 1
-    c = _poly_grid(P, g1, g2)
-    stable, n_eig = _tiny_verdict(view, ch, P, c, g1, g2)
+    # the grid in blocks of rows (bounded memory, in cache): the verdict, and per node a
+    # code of the signs that change only where a pole crosses the boundary
+    shifted_P = _tiny_shifted(P, g1, g2)
+    stable = np.empty((n1, n2), bool)
+    code = np.empty((n1, n2), np.int8)
+    dl = np.zeros((n1, n2))
+    n_eig = 0
+    step = max(1, _TINY_BLOCK // n2)
+    for i0 in range(0, n1, step):
+        rows = slice(i0, i0 + step)
+        c = _poly_grid(P, g1[rows], g2)
+        st, nb = _tiny_verdict(view, ch, shifted_P, c, g1[rows], g2)
+        stable[rows] = st
+        n_eig += nb
+        cd = code[rows]
+        np.greater_equal(c[0], 0, out=cd.view(bool))
+        cd |= (c[n] >= 0).view(np.int8) << 1
+        cd |= st.view(np.int8) << 2
+        if n >= 2:
+            # Δ_{n−1} vanishes also on a real pair ±r (ω² < 0, inside the unstable set):
+            # such a curve is no boundary; its crossings are dropped, it may split a region
+            d = dl[rows]
+            d[...] = _hurwitz_pair(c)[0]
+            cd |= (d >= 0).view(np.int8) << 3
 
     def at(w: np.ndarray) -> np.ndarray:       # the four polynomials at s = jω
         return P @ np.vander(1j * np.asarray(w, dtype=float), n + 1, increasing=True).T
 
     _, _, _, curves, pts = _conic_parts(view, ch, at if undamped else None, g1, g2, None,
                                         None, cuts=False)
-    code = (c[0] >= 0).astype(np.int8) + 2 * (c[n] >= 0) + 4 * stable
     omega = np.zeros(0)
     if n >= 2:
-        # Δ_{n−1} vanishes also on a real pair ±r (ω² < 0, inside the unstable set): such
-        # a curve is no boundary; its crossings are dropped below, it may split a region
-        dl = _hurwitz_pair(c)[0]
-        code = code + 8 * (dl >= 0)
         k1c, k2c, wc, _ = _tiny_pair_crossings(P, g1, g2, dl)
         pts.append(np.column_stack([(k1c - lo1) / h1, (k2c - lo2) / h2]))
         # the curve through the crossings: both solutions of the bilinear equation at the
