@@ -11,11 +11,14 @@ with an undamped mode, and 20 states with two undamped modes — this times, in 
 * python-control: ``control.feedback(P, diag(k)).poles()`` per point, timed on 200 random
   points and scaled to the grid;
 
-prints the mask differences beyond one cell (expected 0), and the growth in n for the lateral
-example and the random loop.
+prints the mask differences beyond one cell (expected 0), and the growth in n for every loop.
+The 3-state loop takes aeroftc's closed-form path (Routh–Hurwitz of the closed-loop
+characteristic polynomial at every grid point); the others the frequency-sweep D-decomposition.
 
-Run:  python benchmarks/bench_regions_baselines.py  (smaller sizes under
-``python -m benchmarks --quick``, which sets AEROFTC_BENCH_QUICK=1)
+The comparison is at the aims' grid, 201 × 201, in both modes; ``--quick`` (AEROFTC_BENCH_QUICK=1,
+set by ``python -m benchmarks --quick``) takes fewer repeats and a smaller size sweep.
+
+Run:  python benchmarks/bench_regions_baselines.py
 """
 
 from __future__ import annotations
@@ -88,7 +91,7 @@ def loops() -> list[tuple[str, aeroftc.Loop, tuple[float, float], tuple[float, f
 
 
 def main() -> None:
-    n = 61 if H.QUICK else 201
+    n = 201
     rep = 3 if H.QUICK else 5
     print(f"python-control {control.__version__}; grid {n} × {n}; times = median [min–max]")
     for name, loop, r1, r2 in loops():
@@ -96,23 +99,27 @@ def main() -> None:
                          repeat=rep)
         reg = aeroftc.stability_region(loop, r1, r2, n=n)
         g1, g2 = reg.k1, reg.k2
-        base = H.measure(lambda lp=loop, a=g1, b=g2: numpy_mask(lp, a, b), repeat=3)
+        masks = []
+        base = H.measure(lambda lp=loop, a=g1, b=g2, out=masks: out.append(numpy_mask(lp, a, b)),
+                         repeat=2 if H.QUICK else 3, warmup=False)
         far = ~reg.near_boundary(1.0)
-        diff = int(np.count_nonzero((numpy_mask(loop, g1, g2) != reg.stable) & far))
+        diff = int(np.count_nonzero((masks[0] != reg.stable) & far))
+        path = "closed form" if reg.note.startswith("closed form") else "D-decomposition"
         H.record("regions vs numpy", f"{name}, {n}×{n}", ours, base,
                  baseline_name="numpy batched eigvals mask",
-                 note=f"mask differences beyond one cell: {diff}")
+                 note=f"{path}; mask differences beyond one cell: {diff}")
         per = pc_seconds_per_point(loop, g1, g2, 50 if H.QUICK else 200)
         pc = H.Stats(per * n * n, per * n * n, per * n * n, 1)
         H.record("regions vs python-control", f"{name}, {n}×{n}", ours, pc,
                  baseline_name="python-control feedback + poles per point (sampled)",
                  note=f"{per * 1e3:.3f} ms per point")
-    sizes = [41, 81, 161] if H.QUICK else [101, 201, 401, 801]
-    for name, loop, r1, r2 in loops()[:2]:
+    sizes = [51, 101, 201] if H.QUICK else [101, 201, 401, 801]
+    for name, loop, r1, r2 in loops():
         times = [H.measure(lambda lp=loop, a=r1, b=r2, k=k: aeroftc.stability_region(
             lp, a, b, n=k), repeat=3) for k in sizes]
         H.scaling("regions", f"grid size n ({name})", sizes, times,
-                  note="aim: growth ≤ n² (exponent ≤ 2)")
+                  note=f"aim: growth ≤ n² (exponent ≤ 2); last doubling of n "
+                  f"×{times[-1].median / times[-2].median:.2f} in time")
 
 
 if __name__ == "__main__":

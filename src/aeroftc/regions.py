@@ -35,6 +35,12 @@ R_aileron)`` and shows that every frequency method gives the same domain.
   (:class:`_PencilCoefficients`; with continuous delays by LU at each frequency
   with the exact ``e^{−jωτ}``, :class:`_DelayedBlockCoefficients`) — which stay
   finite at ``ω₀``; curves lying entirely at ``ω₀`` are added as exact conics.
+* **tiny loops in closed form**: a continuous loop without delays with at most four
+  states skips the sweep.  ``det(sI − A) det(I + diag(k) L(s))`` is then the closed-loop
+  characteristic polynomial (times ``det(I + diag(k) D)``), with coefficients bilinear in
+  ``(k₁, k₂)``; Routh–Hurwitz at every grid node decides, the closed-loop eigenvalues only
+  where a pole lies within ten tolerances of the axis, and the boundary is the zero set
+  of the last Hurwitz determinant (:func:`_tiny_region`).
 * **the mask comes from the boundary**: the grid's nodes are joined wherever
   no boundary curve cuts the edge between them; each connected set of nodes
   is classified with **one** stability test (closed-loop poles at its node
@@ -1629,7 +1635,10 @@ def stability_region(
     -----
     See the module docstring for the D-decomposition.  Cost: about 1500-5000
     frequency-response evaluations of the loop, a few hundred closed-form
-    quadratics per frequency, one closed-loop pole computation per region.
+    quadratics per frequency, one closed-loop pole computation per region.  A
+    continuous loop without delays of at most four states is solved in closed form
+    instead (Routh–Hurwitz of the closed-loop characteristic polynomial at every node;
+    ``note`` starts with "closed form").
     """
     if isinstance(methods, np.ndarray):
         methods = methods.tolist()
