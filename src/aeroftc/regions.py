@@ -446,16 +446,35 @@ class _PencilCoefficients:
                 for q, i in zip(range(1, 4), picks, strict=True):
                     drop[q][i] = True
         self.common = int(drop[0].sum())
+        self.factors = []
+        for (t, sd), dr in zip(diags, drop, strict=True):
+            # each factor scaled to |s β − α| / (|β| + |α|) ≤ max(1, |s|); the scales go
+            # into the constant
+            t, sd = t[~dr], sd[~dr]
+            nrm = np.abs(t) + np.abs(sd)
+            nrm = np.where(nrm > 0, nrm, 1.0)
+            self.factors.append((t / nrm, sd / nrm))
+            consts[len(self.factors) - 1] = consts[len(self.factors) - 1] + np.log(nrm).sum()
         self.consts = np.array(consts)
-        self.factors = [(t[~dr], sd[~dr]) for (t, sd), dr in zip(diags, drop, strict=True)]
+
+    _CHUNK = 16    # factors multiplied before one logarithm (|product| ≤ max(1, |s|)^16)
 
     def __call__(self, omega: np.ndarray) -> np.ndarray:
         w = np.asarray(omega, dtype=float)
         x = 1j * w if self.dt is None else np.exp(1j * w * self.dt)
         logs = np.empty((4, w.size), dtype=complex)
-        with np.errstate(divide="ignore", invalid="ignore"):
+        with np.errstate(divide="ignore", invalid="ignore", over="ignore", under="ignore"):
             for q, (t, sd) in enumerate(self.factors):
-                logs[q] = self.consts[q] + np.log(x[:, None] * t[None, :] - sd[None, :]).sum(axis=1)
+                acc = np.full(w.size, self.consts[q], dtype=complex)
+                for j0 in range(0, t.size, self._CHUNK):
+                    f = x[:, None] * t[None, j0:j0 + self._CHUNK] - sd[None, j0:j0 + self._CHUNK]
+                    prod = np.prod(f, axis=1)
+                    bad = ~np.isfinite(prod) | (np.abs(prod) < 1e-290)
+                    lg = np.log(prod)
+                    if bad.any():       # over- or underflow: that chunk as a sum of logs
+                        lg[bad] = np.log(f[bad]).sum(axis=1)
+                    acc += lg
+                logs[q] = acc
             top = np.max(logs.real, axis=0)
             top = np.where(np.isfinite(top), top, 0.0)
             out = np.exp(logs - top[None, :])
