@@ -209,3 +209,21 @@ def test_benchmark_loops_match_the_numpy_mask() -> None:
         far = ~reg.near_boundary(1.0)
         diff = int(np.count_nonzero((numpy_mask(loop, reg.k1, reg.k2) != reg.stable) & far))
         assert diff == 0, name
+
+
+def test_characteristic_polynomial_with_poles_spread_over_decades() -> None:
+    # open-loop poles at −1e-5, −0.1, −100 and −1e5: one interpolation circle (radius 1e5)
+    # gave 7e-8 relative error; each coefficient is now taken from its best radius (5e-13)
+    A = np.diag([-1e-5, -0.1, -100.0, -1e5])
+    B = np.array([[1.0, 0.0], [0.5, 1.0], [0.0, 2.0], [3e3, 1.0]])
+    C = np.array([[1.0, 0.2, 0.0, 1e-3], [0.0, 1.0, 1.0, 0.0]])
+    loop = aeroftc.Loop(control.ss(A, B, C, 0), np.eye(2))
+    P = regions._characteristic_coefficients(regions._view(loop), (0, 1))
+    for x, y in ((0.5, 2.0), (3.0, -0.2), (1.0, 1.0)):
+        ss = loop.with_gains([x, y]).state_space()
+        expected = np.poly(np.linalg.eigvals(ss.A - ss.B @ ss.C)).real[::-1]
+        got = regions._poly_on(P, np.array(x), np.array(y))
+        np.testing.assert_allclose(got, expected, rtol=1e-9)
+    reg = aeroftc.stability_region(loop, k1=(-1, 3), k2=(-1, 3), n=21)
+    brute, _ = _brute(loop, reg)
+    np.testing.assert_array_equal(reg.stable, brute)

@@ -1269,30 +1269,43 @@ def _characteristic_coefficients(view: _LoopView, ch: tuple[int, int]) -> np.nda
     = det(I + G D) det(sI − A_cl(k))`` with ``G = diag(k)`` on the two channels (gain 1
     elsewhere): a polynomial in ``s`` of degree ``n`` whose coefficients are bilinear in
     ``(k₁, k₂)`` (each gain multiplies one row).  The four polynomials are interpolated
-    from the block determinants at ``n + 1`` points of a circle (an exact discrete
-    Fourier transform for a polynomial of degree ``n``); the constant terms are the
-    real-root conic (``s = 0``) and the leading ones ``det(I + G D)``, set exactly.
+    from the block determinants at ``n + 1`` points of circles (an exact discrete
+    Fourier transform for a polynomial of degree ``n``; six radii spanning the open-loop
+    pole magnitudes, each coefficient from the radius with the least round-off); the
+    constant terms are the real-root conic (``s = 0``) and the leading ones
+    ``det(I + G D)``, set exactly.
     """
     A, B, C, D = view.A, view.B, view.C, view.D
     n, m = B.shape
     M = n + 1
-    rho = max(1.0, float(np.max(np.abs(view.ol_poles), initial=0.0)))
-    s = rho * np.exp(2j * np.pi * np.arange(M) / M)
+    # radii spanning the open-loop pole magnitudes; each coefficient cⱼ is taken from the
+    # radius ρ with the smallest round-off bound eps · max|Φ| / ρʲ (poles spread over
+    # decades make any single circle inexact for some coefficient)
+    mags = np.abs(view.ol_poles)
+    hi = max(1.0, float(np.max(mags, initial=0.0)))
+    nz = mags[mags > 1e-12 * hi]
+    lo = max(float(np.min(nz, initial=1.0)), 1e-8 * hi)
+    radii = np.geomspace(min(lo, 1.0), hi, 6) if hi > lo else np.array([hi])
+    s = (radii[:, None] * np.exp(2j * np.pi * np.arange(M) / M)[None, :]).ravel()
     rows_k = np.hstack([-C, D]).astype(complex)
     rows_1 = np.hstack([np.zeros((m, n)), np.eye(m)]).astype(complex)
-    base = np.zeros((M, n + m, n + m), dtype=complex)
+    base = np.zeros((s.size, n + m, n + m), dtype=complex)
     base[:, :n, :n] = s[:, None, None] * np.eye(n) - A
     base[:, :n, n:] = B
     base[:, n:] = rows_1 + rows_k
     i1, i2 = n + ch[0], n + ch[1]
-    vals = np.empty((4, M), dtype=complex)
+    vals = np.empty((4, s.size), dtype=complex)
     for q, (r1, r2) in enumerate(((False, False), (True, False), (False, True), (True, True))):
         Mq = base.copy()
         Mq[:, i1] = rows_k[ch[0]] if r1 else rows_1[ch[0]]
         Mq[:, i2] = rows_k[ch[1]] if r2 else rows_1[ch[1]]
         vals[q] = np.linalg.det(Mq)
-    # c_j = (1/M) Σ_k Φ(ρ w^k) w^{−jk} / ρ^j  (w = e^{2πi/M})
-    P = (np.fft.fft(vals, axis=1) / M).real / rho ** np.arange(M)
+    vals = vals.reshape(4, radii.size, M)
+    # c_j = (1/M) Σ_k Φ(ρ w^k) w^{−jk} / ρ^j  (w = e^{2πi/M}), per radius
+    est = (np.fft.fft(vals, axis=2) / M).real / radii[None, :, None] ** np.arange(M)
+    bound = np.abs(vals).max(axis=(0, 2))[:, None] / radii[:, None] ** np.arange(M)
+    best = np.argmin(bound, axis=0)                               # radius per coefficient
+    P = est[:, best, np.arange(M)]
     P[:, 0] = _real_coefficients(A, B, C, D, 0.0, ch)
     P[:, n] = _infinity_coefficients(D, ch) if n else P[:, n]
     # terms at round-off level are zero (an integrator's exact zero, a D that vanishes)
