@@ -1596,9 +1596,9 @@ def _tiny_region(view: _LoopView, ch: tuple[int, int], g1: np.ndarray, g2: np.nd
                 ok = np.concatenate([good, [False]])
                 starts = np.nonzero(ok & ~np.concatenate([[False], ok[:-1]]))[0]
                 ends = np.nonzero(ok & ~np.concatenate([ok[1:], [False]]))[0] + 2
-                for st, en in zip(starts, ends, strict=True):
-                    curves.append(BoundaryCurve(lo1 + h1 * u[st:en, sl], lo2 + h2 * v[st:en, sl],
-                                                omega[st:en].copy(), "complex"))
+                for i0, i1 in zip(starts.tolist(), ends.tolist(), strict=True):
+                    curves.append(BoundaryCurve(lo1 + h1 * u[i0:i1, sl], lo2 + h2 * v[i0:i1, sl],
+                                                omega[i0:i1].copy(), "complex"))
     # regions: connected sets of one code
     labels = np.empty((n1, n2), dtype=np.int64)
     ncomp = 0
