@@ -2,10 +2,17 @@
 
 from __future__ import annotations
 
+import contextlib
 import datetime as _dt
+import os
+import pickle
+import signal
+import sys
+import tempfile
 import time
+import warnings
 from collections.abc import Callable, Iterable, Mapping
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 
 from ..errors import AeroftcError, ReportError, type_error
 from ..failures import parse_failures
@@ -104,32 +111,8 @@ def build_report(
         unknown = wanted - {s.id for s in SECTIONS}
         if unknown:
             raise ReportError(f"unknown section(s) {sorted(unknown)}; sections: {ids}")
-    sections = []
-    for spec in SECTIONS:
-        if wanted is not None and spec.id not in wanted:
-            continue
-        if on_step:
-            _call_on_step(on_step, "start", spec, None)
-        t = time.perf_counter()
-        if spec.needs_loop and inp.loop is None:
-            sec = Section(id=spec.id, title=spec.title, skipped=(
-                "no feedback loop was given: pass --loop FILE (or loop=...) to analyse the "
-                "stability of your own control system"))
-        elif spec.builtin_only and not inp.builtin:
-            sec = Section(id=spec.id, title=spec.title, skipped=(
-                "needs a controller for your aircraft: in Python, "
-                "aeroftc.reconfigured_cases(model, failed, controller) with an "
-                "aeroftc.Controller"))
-        else:
-            try:
-                sec = spec.build(inp)
-            except ValueError as exc:  # every aeroftc input error is a ValueError
-                sec = Section(id=spec.id, title=spec.title, skipped=(
-                    f"cannot be computed for this input: {' '.join(str(exc).split())}"))
-        sec = _with_seconds(sec, time.perf_counter() - t)
-        sections.append(sec)
-        if on_step:
-            _call_on_step(on_step, "done", spec, sec)
+    todo = [spec for spec in SECTIONS if wanted is None or spec.id in wanted]
+    sections = _build_sections(todo, inp, on_step)
     loop_name = None if inp.loop is None else getattr(inp.loop, "name", None) or type(
         inp.loop).__name__
     return Report(
@@ -138,6 +121,136 @@ def build_report(
         loop=None if loop_name is None else str(loop_name), sections=tuple(sections),
         created_utc=_dt.datetime.now(_dt.UTC).strftime("%Y-%m-%d %H:%M:%S UTC"),
         version=__version__, seconds=time.perf_counter() - t0)
+
+
+def _build_one(spec: SectionSpec, inp: DemoInput) -> Section:
+    """One section: built, or skipped with the reason; its wall time recorded."""
+    t = time.perf_counter()
+    if spec.needs_loop and inp.loop is None:
+        sec = Section(id=spec.id, title=spec.title, skipped=(
+            "no feedback loop was given: pass --loop FILE (or loop=...) to analyse the "
+            "stability of your own control system"))
+    elif spec.builtin_only and not inp.builtin:
+        sec = Section(id=spec.id, title=spec.title, skipped=(
+            "needs a controller for your aircraft: in Python, "
+            "aeroftc.reconfigured_cases(model, failed, controller) with an "
+            "aeroftc.Controller"))
+    else:
+        try:
+            sec = spec.build(inp)
+        except ValueError as exc:  # every aeroftc input error is a ValueError
+            sec = Section(id=spec.id, title=spec.title, skipped=(
+                f"cannot be computed for this input: {' '.join(str(exc).split())}"))
+    return _with_seconds(sec, time.perf_counter() - t)
+
+
+def _share(specs: list[SectionSpec]) -> set[str]:
+    """The ids a second process builds: the costliest first, each to the lighter side (the
+    ``cost`` guesses), or none when forking does not pay or is not safe (fewer than four
+    sections, one usable core, not Linux, a non-daemon thread, ``AEROFTC_RENDER_WORKERS=1``:
+    see :func:`aeroftc.report._render._render_workers`)."""
+    if len(specs) < 2 or _face()._render_workers(len(specs)) < 2:
+        return set()
+    load = [0.0, 0.0]
+    theirs = set()
+    for spec in sorted(specs, key=lambda sp: -float(sp.cost)):  # the costliest to the child:
+        side = int(load[1] <= load[0])                          # this process shows progress
+        load[side] += float(spec.cost)
+        if side:
+            theirs.add(spec.id)
+    return theirs
+
+
+def _build_sections(specs: list[SectionSpec], inp: DemoInput,
+                    on_step: Callable[[str, SectionSpec, Section | None], None] | None
+                    ) -> list[Section]:
+    """Build ``specs`` in order; with two usable cores a forked child builds about half of
+    them (by cost) at the same time.
+
+    The child shares everything in memory at the fork (the inputs, the imported modules) and
+    sends its sections back pickled, figures included (a figure not yet drawn pickles to
+    the same picture).  It records the warnings its builders raise; they are raised again
+    here.  Should the child fail in any way (a builder's exception included), its sections
+    are built here, so the report, and any error, never depend on the child.  ``on_step``
+    is called in this process only: for the child's sections once they arrive.
+    """
+    theirs = _share(specs)
+    built: dict[str, Section] = {}
+    pid, path = 0, ""
+    if theirs:
+        import matplotlib.figure  # noqa: F401 - both processes draw: import it once, here
+
+        fd, path = tempfile.mkstemp(prefix=".aeroftc-sections-", suffix=".pickle")
+        os.close(fd)
+        try:
+            pid = os.fork()
+        except OSError:  # pragma: no cover - out of processes: build everything here
+            theirs, pid = set(), 0
+        if pid == 0 and theirs:  # the child: build, send, leave without cleanup
+            _child_build([s for s in specs if s.id in theirs], inp, path)
+    try:
+        for spec in specs:
+            if spec.id in theirs:
+                continue
+            if on_step:
+                _call_on_step(on_step, "start", spec, None)
+            built[spec.id] = _build_one(spec, inp)
+            if on_step:
+                _call_on_step(on_step, "done", spec, built[spec.id])
+        got = _child_result(pid, path) if pid else None
+        pid = 0
+    finally:
+        if pid:  # interrupted here (or an error): the child's work is not wanted
+            with contextlib.suppress(OSError):
+                os.kill(pid, signal.SIGKILL)
+                os.waitpid(pid, 0)
+        if path:
+            with contextlib.suppress(OSError):
+                os.unlink(path)
+    if got is not None:
+        for w in got[1]:
+            warnings.warn_explicit(*w)
+    for spec in specs:
+        if spec.id not in built:
+            if on_step:
+                _call_on_step(on_step, "start", spec, None)
+            sec = got[0].get(spec.id) if got is not None else None
+            built[spec.id] = _build_one(spec, inp) if sec is None else sec
+            if on_step:
+                _call_on_step(on_step, "done", spec, built[spec.id])
+    return [built[s.id] for s in specs]
+
+
+def _child_build(specs: list[SectionSpec], inp: DemoInput, path: str) -> None:
+    """In the forked child: build ``specs``, pickle them (and the warnings) to ``path``, exit
+    (code 0 only when every section is in the file)."""
+    code = 1
+    try:
+        # never write to the parent's terminal (a progress display may own it)
+        sys.stdout = sys.stderr = open(os.devnull, "w")  # noqa: SIM115 - the child exits
+        with warnings.catch_warnings(record=True) as caught:
+            warnings.simplefilter("always")
+            out = {spec.id: _build_one(spec, inp) for spec in specs}
+        ws = [(str(w.message), w.category, w.filename, w.lineno) for w in caught]
+        with open(path, "wb") as f:
+            pickle.dump((out, ws), f, protocol=pickle.HIGHEST_PROTOCOL)
+        code = 0
+    except BaseException:  # noqa: BLE001, S110 - the parent builds them instead
+        pass
+    os._exit(code)
+
+
+def _child_result(pid: int, path: str) -> tuple[dict[str, Section], list[tuple[Any, ...]]] | None:
+    """Wait for the child; its sections and warnings, or None if it failed in any way."""
+    _, status = os.waitpid(pid, 0)
+    if not (os.WIFEXITED(status) and os.WEXITSTATUS(status) == 0):
+        return None
+    try:
+        with open(path, "rb") as f:
+            got = pickle.load(f)  # noqa: S301 - our own child wrote it, just now
+    except Exception:  # noqa: BLE001 - e.g. a builder's object that does not unpickle
+        return None
+    return got  # type: ignore[no-any-return]
 
 
 def _with_seconds(sec: Section, seconds: float) -> Section:

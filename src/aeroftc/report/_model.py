@@ -144,13 +144,17 @@ class DemoInput:
 class SectionSpec:
     """A section builder: ``build(inp) -> Section``; ``needs_loop`` sections are skipped
     (with a note) for a user's model given without a loop, ``builtin_only`` sections (which
-    need aeroftc's flight law for the airliner) for any user model."""
+    need aeroftc's flight law for the airliner) for any user model; ``cost`` balances the
+    two processes of :func:`build_report` (it changes no number)."""
 
     id: str
     title: str
     build: Callable[[DemoInput], Section]
     needs_loop: bool = False
     builtin_only: bool = False
+    #: A guess of the builder's time relative to the others (seconds of the built-in report
+    #: on one core), used only to share the sections between two processes.
+    cost: float = 1.0
 
 
 @result

@@ -77,13 +77,14 @@ def _figure_bytes(fig: Figure, fmt: str) -> bytes:
     return buf.getvalue()
 
 
-def _render_workers(n_figures: int) -> int:
-    """Processes to render ``n_figures`` with: 2 on Linux with two usable cores and enough
-    figures to pay for a fork (~10 ms), else 1.  ``AEROFTC_RENDER_WORKERS=1`` turns it off."""
+def _render_workers(n_items: int) -> int:
+    """Processes to share ``n_items`` figures (or sections) between: 2 on Linux with two
+    usable cores and at least 4 items (a fork costs ~10 ms), else 1.
+    ``AEROFTC_RENDER_WORKERS=1`` turns the second process off (``=2`` forces it)."""
     env = os.environ.get("AEROFTC_RENDER_WORKERS", "").strip()
     if env.isdigit():
         return max(1, min(int(env), 2))
-    if not sys.platform.startswith("linux") or n_figures < 4:
+    if not sys.platform.startswith("linux") or n_items < 4:
         return 1
     import threading
 
