@@ -446,7 +446,7 @@ def demo_cmd(
     try:
         with progress:
             task = progress.add_task("starting…", total=len(SECTIONS) + 1)
-            report = build_report(ac, failed, lp, on_step=on_step)
+            report = build_report(ac, failed, lp, on_step=on_step, _draw=True)  # drawn as built
             progress.update(task, description="writing the report…")
             files = write_report(report, out, overwrite=force)
             progress.advance(task)

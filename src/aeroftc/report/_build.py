@@ -57,6 +57,7 @@ def build_report(
     *,
     only: Iterable[str] | None = None,
     on_step: Callable[[str, SectionSpec, Section | None], None] | None = None,
+    _draw: bool = False,
 ) -> Report:
     """Run every section builder and collect the report.
 
@@ -79,6 +80,13 @@ def build_report(
     Returns
     -------
     Report
+
+    Notes
+    -----
+    ``_draw=True`` (private, for ``aeroftc demo``, which writes the report at once): each
+    process also renders its sections' figures as PNG as soon as they are built, and
+    :func:`write_report` uses those bytes instead of drawing the figures again.  Only for
+    a caller that does not change the figures in between.
     """
     from .. import __version__
 
@@ -112,15 +120,18 @@ def build_report(
         if unknown:
             raise ReportError(f"unknown section(s) {sorted(unknown)}; sections: {ids}")
     todo = [spec for spec in SECTIONS if wanted is None or spec.id in wanted]
-    sections = _build_sections(todo, inp, on_step)
+    sections, pngs = _build_sections(todo, inp, on_step, draw=bool(_draw))
     loop_name = None if inp.loop is None else getattr(inp.loop, "name", None) or type(
         inp.loop).__name__
-    return Report(
+    rep = Report(
         title=f"aeroftc report: {ac.name}, failed {failure.label()}",
         model=ac.name, failed=failure.label(), builtin=builtin,
         loop=None if loop_name is None else str(loop_name), sections=tuple(sections),
         created_utc=_dt.datetime.now(_dt.UTC).strftime("%Y-%m-%d %H:%M:%S UTC"),
         version=__version__, seconds=time.perf_counter() - t0)
+    if _draw:  # not a field: the drawn bytes are no part of the report's value
+        object.__setattr__(rep, "_drawn_pngs", pngs)
+    return rep
 
 
 def _build_one(spec: SectionSpec, inp: DemoInput) -> Section:
@@ -161,9 +172,14 @@ def _share(specs: list[SectionSpec]) -> set[str]:
     return theirs
 
 
+def _drawn(sec: Section) -> dict[str, bytes]:
+    """The section's figures rendered as PNG, by ``<section>_<name>``."""
+    return {f"{sec.id}_{f.name}": _face()._figure_bytes(f.figure, "png") for f in sec.figures}
+
+
 def _build_sections(specs: list[SectionSpec], inp: DemoInput,
-                    on_step: Callable[[str, SectionSpec, Section | None], None] | None
-                    ) -> list[Section]:
+                    on_step: Callable[[str, SectionSpec, Section | None], None] | None,
+                    *, draw: bool = False) -> tuple[list[Section], dict[str, bytes]]:
     """Build ``specs`` in order; with two usable cores a forked child builds about half of
     them (by cost) at the same time.
 
@@ -172,13 +188,16 @@ def _build_sections(specs: list[SectionSpec], inp: DemoInput,
     the same picture).  It records the warnings its builders raise; they are raised again
     here.  Should the child fail in any way (a builder's exception included), its sections
     are built here, so the report, and any error, never depend on the child.  ``on_step``
-    is called in this process only: for the child's sections once they arrive.
+    is called in this process only: for the child's sections once they arrive.  With
+    ``draw``, each process also renders the figures of each section it built (the child
+    pickles its sections first: the figures arrive undrawn) and the PNG bytes are returned.
     """
     theirs = _share(specs)
     built: dict[str, Section] = {}
+    pngs: dict[str, bytes] = {}
     pid, path = 0, ""
     if theirs:
-        import matplotlib.figure  # noqa: F401 - both processes draw: import it once, here
+        _shared_imports()
 
         fd, path = tempfile.mkstemp(prefix=".aeroftc-sections-", suffix=".pickle")
         os.close(fd)
@@ -187,7 +206,7 @@ def _build_sections(specs: list[SectionSpec], inp: DemoInput,
         except OSError:  # pragma: no cover - out of processes: build everything here
             theirs, pid = set(), 0
         if pid == 0 and theirs:  # the child: build, send, leave without cleanup
-            _child_build([s for s in specs if s.id in theirs], inp, path)
+            _child_build([s for s in specs if s.id in theirs], inp, path, draw)
     try:
         for spec in specs:
             if spec.id in theirs:
@@ -195,6 +214,8 @@ def _build_sections(specs: list[SectionSpec], inp: DemoInput,
             if on_step:
                 _call_on_step(on_step, "start", spec, None)
             built[spec.id] = _build_one(spec, inp)
+            if draw:
+                pngs.update(_drawn(built[spec.id]))
             if on_step:
                 _call_on_step(on_step, "done", spec, built[spec.id])
         got = _child_result(pid, path) if pid else None
@@ -215,42 +236,69 @@ def _build_sections(specs: list[SectionSpec], inp: DemoInput,
             if on_step:
                 _call_on_step(on_step, "start", spec, None)
             sec = got[0].get(spec.id) if got is not None else None
-            built[spec.id] = _build_one(spec, inp) if sec is None else sec
+            if sec is None:
+                sec = _build_one(spec, inp)
+                if draw:
+                    pngs.update(_drawn(sec))
+            else:
+                pngs.update(got[2].get(spec.id, {}))
+            built[spec.id] = sec
             if on_step:
                 _call_on_step(on_step, "done", spec, built[spec.id])
-    return [built[s.id] for s in specs]
+    return [built[s.id] for s in specs], pngs
 
 
-def _child_build(specs: list[SectionSpec], inp: DemoInput, path: str) -> None:
-    """In the forked child: build ``specs``, pickle them (and the warnings) to ``path``, exit
-    (code 0 only when every section is in the file)."""
+def _shared_imports() -> None:
+    """Import, before the fork, what the builders of both processes import (else each
+    process pays for it): the drawing (matplotlib and its Agg canvas) and the numerics."""
+    import importlib
+
+    for name in ("matplotlib.figure", "matplotlib.backends.backend_agg", "scipy.linalg",
+                 "scipy.optimize", "aeroftc.plots", "aeroftc.methods", "aeroftc.margins",
+                 "aeroftc.regions", "aeroftc.simulation"):
+        with contextlib.suppress(ImportError):
+            importlib.import_module(name)
+
+
+def _child_build(specs: list[SectionSpec], inp: DemoInput, path: str, draw: bool) -> None:
+    """In the forked child: build ``specs`` (and, with ``draw``, render their figures after
+    pickling them), write them, the warnings and the PNGs to ``path``, exit (code 0 only
+    when every section is in the file)."""
     code = 1
     try:
         # never write to the parent's terminal (a progress display may own it)
         sys.stdout = sys.stderr = open(os.devnull, "w")  # noqa: SIM115 - the child exits
         with warnings.catch_warnings(record=True) as caught:
             warnings.simplefilter("always")
-            out = {spec.id: _build_one(spec, inp) for spec in specs}
+            out, drawn = {}, {}
+            for spec in specs:
+                sec = _build_one(spec, inp)
+                out[spec.id] = pickle.dumps(sec, protocol=pickle.HIGHEST_PROTOCOL)
+                if draw:
+                    drawn[spec.id] = _drawn(sec)
         ws = [(str(w.message), w.category, w.filename, w.lineno) for w in caught]
         with open(path, "wb") as f:
-            pickle.dump((out, ws), f, protocol=pickle.HIGHEST_PROTOCOL)
+            pickle.dump((out, ws, drawn), f, protocol=pickle.HIGHEST_PROTOCOL)
         code = 0
     except BaseException:  # noqa: BLE001, S110 - the parent builds them instead
         pass
     os._exit(code)
 
 
-def _child_result(pid: int, path: str) -> tuple[dict[str, Section], list[tuple[Any, ...]]] | None:
-    """Wait for the child; its sections and warnings, or None if it failed in any way."""
+def _child_result(pid: int, path: str) -> tuple[dict[str, Section], list[tuple[Any, ...]],
+                                                dict[str, dict[str, bytes]]] | None:
+    """Wait for the child; its sections, warnings and PNGs, or None if it failed in any
+    way."""
     _, status = os.waitpid(pid, 0)
     if not (os.WIFEXITED(status) and os.WEXITSTATUS(status) == 0):
         return None
     try:
         with open(path, "rb") as f:
-            got = pickle.load(f)  # noqa: S301 - our own child wrote it, just now
+            out, ws, drawn = pickle.load(f)  # noqa: S301 - our own child wrote it, just now
+        secs = {k: pickle.loads(v) for k, v in out.items()}  # noqa: S301 - the same
     except Exception:  # noqa: BLE001 - e.g. a builder's object that does not unpickle
         return None
-    return got  # type: ignore[no-any-return]
+    return secs, ws, drawn
 
 
 def _with_seconds(sec: Section, seconds: float) -> Section:

@@ -152,8 +152,9 @@ class SectionSpec:
     build: Callable[[DemoInput], Section]
     needs_loop: bool = False
     builtin_only: bool = False
-    #: A guess of the builder's time relative to the others (seconds of the built-in report
-    #: on one core), used only to share the sections between two processes.
+    #: A guess of the time to build the section and draw its figures, relative to the others
+    #: (seconds of the built-in report on one core), used only to share the sections between
+    #: two processes.
     cost: float = 1.0
 
 

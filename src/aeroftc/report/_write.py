@@ -102,7 +102,14 @@ def write_report(report: Report, out: str | os.PathLike[str], *, overwrite: bool
         (stage / "figures").mkdir()
         (stage / "data").mkdir()
         figures = {f"{s.id}_{f.name}": f.figure for s in report.sections for f in s.figures}
-        pngs = _face()._render_pngs(figures, stage / "figures")
+        # figures ``build_report(_draw=True)`` already rendered (aeroftc demo); an SVG is
+        # drawn after its PNG from the same state, so with svg every figure is drawn here
+        drawn = {} if svg else getattr(report, "_drawn_pngs", None) or {}
+        for key in figures.keys() & drawn.keys():
+            (stage / "figures" / f"{key}.png").write_bytes(drawn[key])
+        pngs = _face()._render_pngs({k: f for k, f in figures.items() if k not in drawn},
+                                    stage / "figures")
+        pngs = {k: drawn[k] if k in drawn else pngs[k] for k in figures}
         fig_paths, csv_paths = [], []
         for key, fig in figures.items():
             fig_paths.append(out / "figures" / f"{key}.png")

@@ -16,30 +16,31 @@ from .region import _region_section
 from .simulation import _simulation_section
 
 #: The sections of the report, in order.  A capability joins the report with one builder
-#: module in this folder and one line here.  ``cost``: CPU seconds of the built-in report
-#: (measured on one core; only to share the sections between two processes).
+#: module in this folder and one line here.  ``cost``: CPU seconds of building the section
+#: of the built-in report and drawing its figures (measured on one core; only to share the
+#: sections between two processes).
 SECTIONS: tuple[SectionSpec, ...] = (
     SectionSpec("model", "The aircraft", _model_section, cost=0.01),
     SectionSpec("reconfiguration", "Reconfiguration after the failure (paper 1)",
-                _reconfiguration_section, cost=0.05),
+                _reconfiguration_section, cost=0.25),
     SectionSpec("simulation", "Simulation: healthy, failed, reconfigured (paper 1, Fig. 2)",
-                _simulation_section, cost=0.1),
+                _simulation_section, cost=0.35),
     SectionSpec("front", "Beyond paper 1: the power–error front and the law inside the limits",
-                _front_section, cost=0.2),
+                _front_section, cost=0.4),
     SectionSpec("coverage", "Failure coverage: every single and double failure",
-                _coverage_section, cost=0.05),
+                _coverage_section, cost=0.16),
     SectionSpec("lateral", "Lateral loop stability by every method (paper 2)", _lateral_section,
-                needs_loop=True, cost=0.2),
+                needs_loop=True, cost=0.7),
     SectionSpec("region", "Stability domain in the gain plane (paper 2, Fig. 3)",
-                _region_section, needs_loop=True, cost=3.2),
+                _region_section, needs_loop=True, cost=3.5),
     SectionSpec("margins", "Disk margins: one loop at a time and all loops at once",
-                _margins_section, needs_loop=True, cost=0.4),
+                _margins_section, needs_loop=True, cost=0.6),
     SectionSpec("closed_loop", "The reconfigured aircraft in closed loop (paper 1 × paper 2)",
-                _closed_loop_section, builtin_only=True, cost=0.2),
-    SectionSpec("jsbsim", "A real aircraft (JSBSim)", _jsbsim_section, cost=0.25),
+                _closed_loop_section, builtin_only=True, cost=0.3),
+    SectionSpec("jsbsim", "A real aircraft (JSBSim)", _jsbsim_section, cost=0.65),
 
     SectionSpec("envelope", "The flight envelope: every single failure at every condition",
-                _envelope_section, builtin_only=True, cost=1.2),
+                _envelope_section, builtin_only=True, cost=1.35),
 )
 
 

@@ -1,0 +1,134 @@
+"""The report built by two processes is the report built by one, figure bytes included.
+
+``build_report`` forks a child that builds the costliest sections (``SectionSpec.cost``)
+while this process builds the others; with ``_draw=True`` (``aeroftc demo``) each process
+also renders its figures as it goes.  These tests run a few cheap sections, plus a spy
+section that records which process built it, serially (``AEROFTC_RENDER_WORKERS=1``) and
+forked (``=2``), and compare everything but the timings.
+"""
+
+from __future__ import annotations
+
+import os
+import warnings
+from pathlib import Path
+from typing import Any
+
+import pytest
+
+from aeroftc import report as report_mod
+
+pytestmark = pytest.mark.skipif(not hasattr(os, "fork"), reason="needs fork")
+
+CHEAP = ("model", "reconfiguration", "front", "coverage")
+
+
+def _spy(inp: object) -> report_mod.Section:
+    from aeroftc.plots import new_figure
+
+    fig, ax = new_figure(figsize=(2.0, 1.5))
+    ax.plot([0, 1, 2], [0, 1, 4])
+    return report_mod.Section(id="spy", title="Spy", summary="spy",
+                              figures=(report_mod.ReportFigure("f", "a figure", fig),),
+                              data={"pid": os.getpid()})
+
+
+def _sections(monkeypatch: pytest.MonkeyPatch, spy_cost: float = 100.0, build: Any = _spy) -> None:
+    specs = [s for s in report_mod.SECTIONS if s.id in CHEAP]
+    specs.insert(1, report_mod.SectionSpec("spy", "Spy", build, cost=spy_cost))
+    monkeypatch.setattr(report_mod, "SECTIONS", tuple(specs))
+
+
+def _untimed(obj: Any) -> Any:
+    """report.json without what depends on the clock (timings, the creation time, the pid)."""
+    if isinstance(obj, dict):
+        return {k: _untimed(v) for k, v in obj.items()
+                if k not in ("seconds", "created_utc", "pid")}
+    if isinstance(obj, list):
+        return [_untimed(v) for v in obj]
+    return obj
+
+
+def _build(monkeypatch: pytest.MonkeyPatch, workers: str, **kw: Any) -> report_mod.Report:
+    monkeypatch.setenv("AEROFTC_RENDER_WORKERS", workers)
+    return report_mod.build_report(**kw)
+
+
+def test_forked_build_gives_the_serial_report_and_figures(tmp_path: Path,
+                                                          monkeypatch: pytest.MonkeyPatch) -> None:
+    _sections(monkeypatch)
+    events: list[tuple[str, str]] = []
+    serial = _build(monkeypatch, "1", _draw=True)
+    forked = _build(monkeypatch, "2", _draw=True, on_step=lambda e, s, sec: events.append(
+        (e, s.id)))
+    plain = _build(monkeypatch, "1")  # drawn by write_report, not while building
+    assert serial.section("spy").data["pid"] == os.getpid()
+    assert forked.section("spy").data["pid"] != os.getpid()  # the child built it
+    assert [s.id for s in forked.sections] == [s.id for s in serial.sections]
+    assert _untimed(forked.to_dict()) == _untimed(serial.to_dict()) == _untimed(plain.to_dict())
+    # every section announced once, start before done, in this process
+    ids = [s.id for s in serial.sections]
+    assert sorted(events) == sorted([("start", i) for i in ids] + [("done", i) for i in ids])
+    assert all(events.index(("start", i)) < events.index(("done", i)) for i in ids)
+    files = {}
+    for name, rep in (("serial", serial), ("forked", forked), ("plain", plain)):
+        out = report_mod.write_report(rep, tmp_path / name)
+        folder = out.directory / "figures"
+        files[name] = {p.name: p.read_bytes() for p in sorted(folder.iterdir())}
+    assert set(files["serial"]) == {"spy_f.png", "reconfiguration_power_error.png",
+                                    "front_front.png", "coverage_heatmap.png"}
+    assert files["serial"] == files["forked"] == files["plain"]
+
+
+def test_a_failing_build_child_is_replaced(monkeypatch: pytest.MonkeyPatch) -> None:
+    """The child's builder crashes (only there): this process builds the child's share."""
+    parent = os.getpid()
+
+    def flaky(inp: object) -> report_mod.Section:
+        if os.getpid() != parent:
+            raise RuntimeError("crashed in the child")
+        return _spy(inp)
+
+    _sections(monkeypatch, build=flaky)
+    rep = _build(monkeypatch, "2", _draw=True)
+    assert rep.section("spy").data["pid"] == parent
+    assert [s.id for s in rep.sections] == ["model", "spy", "reconfiguration", "front",
+                                            "coverage"]
+
+
+def test_a_builder_error_is_raised_here_as_in_a_serial_build(
+        monkeypatch: pytest.MonkeyPatch) -> None:
+    def broken(inp: object) -> report_mod.Section:
+        raise RuntimeError("a bug in a section builder")
+
+    _sections(monkeypatch, build=broken)
+    for workers in ("1", "2"):
+        with pytest.raises(RuntimeError, match="a bug in a section builder"):
+            _build(monkeypatch, workers)
+
+
+def test_the_childs_warnings_are_raised_here(monkeypatch: pytest.MonkeyPatch) -> None:
+    def warns(inp: object) -> report_mod.Section:
+        warnings.warn(f"careful (built in {os.getpid()})", UserWarning, stacklevel=1)
+        return _spy(inp)
+
+    _sections(monkeypatch, build=warns)
+    with pytest.warns(UserWarning, match="careful") as got:
+        rep = _build(monkeypatch, "2")
+    assert rep.section("spy").data["pid"] != os.getpid()
+    assert any(f"built in {rep.section('spy').data['pid']}" in str(w.message) for w in got)
+
+
+def test_the_share_balances_the_costs(monkeypatch: pytest.MonkeyPatch) -> None:
+    from aeroftc.report._build import _share
+
+    monkeypatch.setenv("AEROFTC_RENDER_WORKERS", "2")
+    specs = list(report_mod.SECTIONS)
+    theirs = _share(specs)
+    mine = {s.id for s in specs} - theirs
+    cost = {s.id: s.cost for s in specs}
+    assert theirs and mine and "region" in theirs
+    # greedy: the two sides differ by at most the largest single cost
+    assert abs(sum(cost[i] for i in theirs) - sum(cost[i] for i in mine)) <= max(cost.values())
+    monkeypatch.setenv("AEROFTC_RENDER_WORKERS", "1")
+    assert _share(specs) == set()
