@@ -33,9 +33,19 @@ def _spy(inp: object) -> report_mod.Section:
                               data={"pid": os.getpid()})
 
 
-def _sections(monkeypatch: pytest.MonkeyPatch, spy_cost: float = 100.0, build: Any = _spy) -> None:
+def _sleepy(inp: object) -> report_mod.Section:
+    import time
+
+    time.sleep(0.5)  # this process takes the cheapest first: the child has time to start
+    return report_mod.Section(id="sleepy", title="Sleepy", summary="slept")
+
+
+def _sections(monkeypatch: pytest.MonkeyPatch, build: Any = _spy) -> None:
+    """The cheap sections, the spy (the costliest: the child's first) and a sleepy one (the
+    cheapest: this process's first)."""
     specs = [s for s in report_mod.SECTIONS if s.id in CHEAP]
-    specs.insert(1, report_mod.SectionSpec("spy", "Spy", build, cost=spy_cost))
+    specs.insert(1, report_mod.SectionSpec("spy", "Spy", build, cost=100.0))
+    specs.append(report_mod.SectionSpec("sleepy", "Sleepy", _sleepy, cost=0.0))
     monkeypatch.setattr(report_mod, "SECTIONS", tuple(specs))
 
 
@@ -93,7 +103,7 @@ def test_a_failing_build_child_is_replaced(monkeypatch: pytest.MonkeyPatch) -> N
     rep = _build(monkeypatch, "2", _draw=True)
     assert rep.section("spy").data["pid"] == parent
     assert [s.id for s in rep.sections] == ["model", "spy", "reconfiguration", "front",
-                                            "coverage"]
+                                            "coverage", "sleepy"]
 
 
 def test_a_builder_error_is_raised_here_as_in_a_serial_build(
@@ -119,16 +129,24 @@ def test_the_childs_warnings_are_raised_here(monkeypatch: pytest.MonkeyPatch) ->
     assert any(f"built in {rep.section('spy').data['pid']}" in str(w.message) for w in got)
 
 
-def test_the_share_balances_the_costs(monkeypatch: pytest.MonkeyPatch) -> None:
-    from aeroftc.report._build import _share
+def test_the_two_ends_hand_out_every_section_once() -> None:
+    import tempfile
 
-    monkeypatch.setenv("AEROFTC_RENDER_WORKERS", "2")
+    from aeroftc.report._build import _Ends
+
+    with tempfile.TemporaryFile() as f:
+        ends = _Ends(7, f.fileno())
+        got = []
+        for front in (True, False, False, True, True, False, True, False, True):
+            got.append(ends.take(front=front))
+    assert got == [0, 6, 5, 1, 2, 4, 3, None, None]
+
+
+def test_no_fork_when_turned_off_or_too_few_sections(monkeypatch: pytest.MonkeyPatch) -> None:
+    from aeroftc.report._build import _forks
+
     specs = list(report_mod.SECTIONS)
-    theirs = _share(specs)
-    mine = {s.id for s in specs} - theirs
-    cost = {s.id: s.cost for s in specs}
-    assert theirs and mine and "region" in theirs
-    # greedy: the two sides differ by at most the largest single cost
-    assert abs(sum(cost[i] for i in theirs) - sum(cost[i] for i in mine)) <= max(cost.values())
     monkeypatch.setenv("AEROFTC_RENDER_WORKERS", "1")
-    assert _share(specs) == set()
+    assert not _forks(specs)
+    monkeypatch.setenv("AEROFTC_RENDER_WORKERS", "2")
+    assert _forks(specs) and not _forks(specs[:1])

@@ -7,6 +7,7 @@ import datetime as _dt
 import os
 import pickle
 import signal
+import struct
 import sys
 import tempfile
 import time
@@ -155,21 +156,42 @@ def _build_one(spec: SectionSpec, inp: DemoInput) -> Section:
     return _with_seconds(sec, time.perf_counter() - t)
 
 
-def _share(specs: list[SectionSpec]) -> set[str]:
-    """The ids a second process builds: the costliest first, each to the lighter side (the
-    ``cost`` guesses), or none when forking does not pay or is not safe (fewer than four
-    sections, one usable core, not Linux, a non-daemon thread, ``AEROFTC_RENDER_WORKERS=1``:
-    see :func:`aeroftc.report._render._render_workers`)."""
-    if len(specs) < 2 or _face()._render_workers(len(specs)) < 2:
-        return set()
-    load = [0.0, 0.0]
-    theirs = set()
-    for spec in sorted(specs, key=lambda sp: -float(sp.cost)):  # the costliest to the child:
-        side = int(load[1] <= load[0])                          # this process shows progress
-        load[side] += float(spec.cost)
-        if side:
-            theirs.add(spec.id)
-    return theirs
+def _forks(specs: list[SectionSpec]) -> bool:
+    """Whether a second process builds some of ``specs``: not when forking does not pay or
+    is not safe (fewer than four sections, one usable core, not Linux, a non-daemon thread,
+    ``AEROFTC_RENDER_WORKERS=1``: see :func:`aeroftc.report._render._render_workers`)."""
+    return len(specs) >= 2 and _face()._render_workers(len(specs)) >= 2
+
+
+class _Ends:
+    """The two ends of a list shared by the two processes of a fork (anonymous shared
+    memory, a POSIX record lock): the child takes from the front, this process from the
+    back, until they meet, so neither waits while the other has work left."""
+
+    def __init__(self, n: int, fd: int) -> None:
+        import mmap
+
+        self.fd = fd
+        self.mem = mmap.mmap(-1, 16)   # MAP_SHARED: both processes see one copy
+        self.mem[:16] = struct.pack("qq", 0, n)
+
+    def take(self, front: bool) -> int | None:
+        import fcntl
+
+        fcntl.lockf(self.fd, fcntl.LOCK_EX)
+        try:
+            lo, hi = struct.unpack("qq", self.mem[:16])
+            if lo >= hi:
+                return None
+            if front:
+                i, lo = lo, lo + 1
+            else:
+                hi -= 1
+                i = hi
+            self.mem[:16] = struct.pack("qq", lo, hi)
+            return i
+        finally:
+            fcntl.lockf(self.fd, fcntl.LOCK_UN)
 
 
 def _drawn(sec: Section) -> dict[str, bytes]:
@@ -180,8 +202,9 @@ def _drawn(sec: Section) -> dict[str, bytes]:
 def _build_sections(specs: list[SectionSpec], inp: DemoInput,
                     on_step: Callable[[str, SectionSpec, Section | None], None] | None,
                     *, draw: bool = False) -> tuple[list[Section], dict[str, bytes]]:
-    """Build ``specs`` in order; with two usable cores a forked child builds about half of
-    them (by cost) at the same time.
+    """Build ``specs``; with two usable cores a forked child builds some of them at the
+    same time: it takes the costliest first (``SectionSpec.cost``), this process the
+    cheapest first, until they meet (a cost guessed wrong costs no waiting).
 
     The child shares everything in memory at the fork (the inputs, the imported modules) and
     sends its sections back pickled, figures included (a figure not yet drawn pickles to
@@ -192,25 +215,33 @@ def _build_sections(specs: list[SectionSpec], inp: DemoInput,
     ``draw``, each process also renders the figures of each section it built (the child
     pickles its sections first: the figures arrive undrawn) and the PNG bytes are returned.
     """
-    theirs = _share(specs)
     built: dict[str, Section] = {}
     pngs: dict[str, bytes] = {}
-    pid, path = 0, ""
-    if theirs:
-        _shared_imports()
-
-        fd, path = tempfile.mkstemp(prefix=".aeroftc-sections-", suffix=".pickle")
-        os.close(fd)
-        try:
-            pid = os.fork()
-        except OSError:  # pragma: no cover - out of processes: build everything here
-            theirs, pid = set(), 0
-        if pid == 0 and theirs:  # the child: build, send, leave without cleanup
-            _child_build([s for s in specs if s.id in theirs], inp, path, draw)
+    # costliest first: the child takes from this end, this process the cheap ones from the
+    # other (its progress shows at once)
+    order = sorted(specs, key=lambda sp: -float(sp.cost))
+    pid, path, fd, ends = 0, "", -1, None
+    got = None
     try:
-        for spec in specs:
-            if spec.id in theirs:
-                continue
+        if _forks(specs):
+            _shared_imports()
+            fd, path = tempfile.mkstemp(prefix=".aeroftc-sections-", suffix=".pickle")
+            ends = _Ends(len(order), fd)
+            try:
+                pid = os.fork()
+            except OSError:  # pragma: no cover - out of processes: build everything here
+                ends, pid = None, 0
+            if pid == 0 and ends is not None:  # the child: build, send, leave, no cleanup
+                _child_build(order, ends, inp, path, draw)
+        while True:
+            if ends is None:
+                k = len(built)
+                spec = specs[k] if k < len(specs) else None
+            else:
+                i = ends.take(front=False)
+                spec = None if i is None else order[i]
+            if spec is None:
+                break
             if on_step:
                 _call_on_step(on_step, "start", spec, None)
             built[spec.id] = _build_one(spec, inp)
@@ -225,6 +256,8 @@ def _build_sections(specs: list[SectionSpec], inp: DemoInput,
             with contextlib.suppress(OSError):
                 os.kill(pid, signal.SIGKILL)
                 os.waitpid(pid, 0)
+        if fd >= 0:
+            os.close(fd)
         if path:
             with contextlib.suppress(OSError):
                 os.unlink(path)
@@ -260,22 +293,23 @@ def _shared_imports() -> None:
             importlib.import_module(name)
 
 
-def _child_build(specs: list[SectionSpec], inp: DemoInput, path: str, draw: bool) -> None:
-    """In the forked child: build ``specs`` (and, with ``draw``, render their figures after
-    pickling them), write them, the warnings and the PNGs to ``path``, exit (code 0 only
-    when every section is in the file)."""
+def _child_build(order: list[SectionSpec], ends: _Ends, inp: DemoInput, path: str,
+                 draw: bool) -> None:
+    """In the forked child: build the sections it takes from the front of ``order`` (and,
+    with ``draw``, render their figures after pickling them), write them, the warnings and
+    the PNGs to ``path``, exit (code 0 only when every section it took is in the file)."""
     code = 1
     try:
         # never write to the parent's terminal (a progress display may own it)
         sys.stdout = sys.stderr = open(os.devnull, "w")  # noqa: SIM115 - the child exits
+        out, drawn = {}, {}
         with warnings.catch_warnings(record=True) as caught:
             warnings.simplefilter("always")
-            out, drawn = {}, {}
-            for spec in specs:
-                sec = _build_one(spec, inp)
-                out[spec.id] = pickle.dumps(sec, protocol=pickle.HIGHEST_PROTOCOL)
+            while (i := ends.take(front=True)) is not None:
+                sec = _build_one(order[i], inp)
+                out[sec.id] = pickle.dumps(sec, protocol=pickle.HIGHEST_PROTOCOL)
                 if draw:
-                    drawn[spec.id] = _drawn(sec)
+                    drawn[sec.id] = _drawn(sec)
         ws = [(str(w.message), w.category, w.filename, w.lineno) for w in caught]
         with open(path, "wb") as f:
             pickle.dump((out, ws, drawn), f, protocol=pickle.HIGHEST_PROTOCOL)
