@@ -36,13 +36,12 @@ def _spy(inp: object) -> report_mod.Section:
 def _sleepy(inp: object) -> report_mod.Section:
     import time
 
-    time.sleep(0.5)  # this process takes the cheapest first: the child has time to start
+    time.sleep(0.2)
     return report_mod.Section(id="sleepy", title="Sleepy", summary="slept")
 
 
 def _sections(monkeypatch: pytest.MonkeyPatch, build: Any = _spy) -> None:
-    """The cheap sections, the spy (the costliest: the child's first) and a sleepy one (the
-    cheapest: this process's first)."""
+    """The cheap sections, the spy (the costliest: the child's first) and a slow one."""
     specs = [s for s in report_mod.SECTIONS if s.id in CHEAP]
     specs.insert(1, report_mod.SectionSpec("spy", "Spy", build, cost=100.0))
     specs.append(report_mod.SectionSpec("sleepy", "Sleepy", _sleepy, cost=0.0))
@@ -129,17 +128,14 @@ def test_the_childs_warnings_are_raised_here(monkeypatch: pytest.MonkeyPatch) ->
     assert any(f"built in {rep.section('spy').data['pid']}" in str(w.message) for w in got)
 
 
-def test_the_two_ends_hand_out_every_section_once() -> None:
+def test_the_queue_hands_out_every_section_once() -> None:
     import tempfile
 
-    from aeroftc.report._build import _Ends
+    from aeroftc.report._build import _Queue
 
     with tempfile.TemporaryFile() as f:
-        ends = _Ends(7, f.fileno())
-        got = []
-        for front in (True, False, False, True, True, False, True, False, True):
-            got.append(ends.take(front=front))
-    assert got == [0, 6, 5, 1, 2, 4, 3, None, None]
+        q = _Queue(4, f.fileno())
+        assert [q.take() for _ in range(5)] == [1, 2, 3, None, None]  # 0 is the child's
 
 
 def test_no_fork_when_turned_off_or_too_few_sections(monkeypatch: pytest.MonkeyPatch) -> None:

@@ -163,32 +163,27 @@ def _forks(specs: list[SectionSpec]) -> bool:
     return len(specs) >= 2 and _face()._render_workers(len(specs)) >= 2
 
 
-class _Ends:
-    """The two ends of a list shared by the two processes of a fork (anonymous shared
-    memory, a POSIX record lock): the child takes from the front, this process from the
-    back, until they meet, so neither waits while the other has work left."""
+class _Queue:
+    """The next index of a list shared by the two processes of a fork (anonymous shared
+    memory and a POSIX record lock): index 0 is the child's from the start, then each
+    process takes the next one as soon as it is free."""
 
     def __init__(self, n: int, fd: int) -> None:
         import mmap
 
-        self.fd = fd
-        self.mem = mmap.mmap(-1, 16)   # MAP_SHARED: both processes see one copy
-        self.mem[:16] = struct.pack("qq", 0, n)
+        self.fd, self.n = fd, n
+        self.mem = mmap.mmap(-1, 8)   # MAP_SHARED: both processes see one copy
+        self.mem[:8] = struct.pack("q", 1)
 
-    def take(self, front: bool) -> int | None:
+    def take(self) -> int | None:
         import fcntl
 
         fcntl.lockf(self.fd, fcntl.LOCK_EX)
         try:
-            lo, hi = struct.unpack("qq", self.mem[:16])
-            if lo >= hi:
+            (i,) = struct.unpack("q", self.mem[:8])
+            if i >= self.n:
                 return None
-            if front:
-                i, lo = lo, lo + 1
-            else:
-                hi -= 1
-                i = hi
-            self.mem[:16] = struct.pack("qq", lo, hi)
+            self.mem[:8] = struct.pack("q", i + 1)
             return i
         finally:
             fcntl.lockf(self.fd, fcntl.LOCK_UN)
@@ -203,8 +198,9 @@ def _build_sections(specs: list[SectionSpec], inp: DemoInput,
                     on_step: Callable[[str, SectionSpec, Section | None], None] | None,
                     *, draw: bool = False) -> tuple[list[Section], dict[str, bytes]]:
     """Build ``specs``; with two usable cores a forked child builds some of them at the
-    same time: it takes the costliest first (``SectionSpec.cost``), this process the
-    cheapest first, until they meet (a cost guessed wrong costs no waiting).
+    same time: costliest first (``SectionSpec.cost``), the child starting with the
+    costliest, each process taking the next section as soon as it is free (a cost guessed
+    wrong costs little waiting).
 
     The child shares everything in memory at the fork (the inputs, the imported modules) and
     sends its sections back pickled, figures included (a figure not yet drawn pickles to
@@ -217,28 +213,28 @@ def _build_sections(specs: list[SectionSpec], inp: DemoInput,
     """
     built: dict[str, Section] = {}
     pngs: dict[str, bytes] = {}
-    # costliest first: the child takes from this end, this process the cheap ones from the
-    # other (its progress shows at once)
+    # costliest first (longest-processing-time scheduling): the child starts with the
+    # costliest, then each process takes the next as soon as it is free
     order = sorted(specs, key=lambda sp: -float(sp.cost))
-    pid, path, fd, ends = 0, "", -1, None
+    pid, path, fd, queue = 0, "", -1, None
     got = None
     try:
         if _forks(specs):
             _shared_imports()
             fd, path = tempfile.mkstemp(prefix=".aeroftc-sections-", suffix=".pickle")
-            ends = _Ends(len(order), fd)
+            queue = _Queue(len(order), fd)
             try:
                 pid = os.fork()
             except OSError:  # pragma: no cover - out of processes: build everything here
-                ends, pid = None, 0
-            if pid == 0 and ends is not None:  # the child: build, send, leave, no cleanup
-                _child_build(order, ends, inp, path, draw)
+                queue, pid = None, 0
+            if pid == 0 and queue is not None:  # the child: build, send, leave, no cleanup
+                _child_build(order, queue, inp, path, draw)
         while True:
-            if ends is None:
+            if queue is None:
                 k = len(built)
                 spec = specs[k] if k < len(specs) else None
             else:
-                i = ends.take(front=False)
+                i = queue.take()
                 spec = None if i is None else order[i]
             if spec is None:
                 break
@@ -293,9 +289,9 @@ def _shared_imports() -> None:
             importlib.import_module(name)
 
 
-def _child_build(order: list[SectionSpec], ends: _Ends, inp: DemoInput, path: str,
+def _child_build(order: list[SectionSpec], queue: _Queue, inp: DemoInput, path: str,
                  draw: bool) -> None:
-    """In the forked child: build the sections it takes from the front of ``order`` (and,
+    """In the forked child: build ``order[0]`` and the sections it takes from ``queue`` (and,
     with ``draw``, render their figures after pickling them), write them, the warnings and
     the PNGs to ``path``, exit (code 0 only when every section it took is in the file)."""
     code = 1
@@ -305,11 +301,13 @@ def _child_build(order: list[SectionSpec], ends: _Ends, inp: DemoInput, path: st
         out, drawn = {}, {}
         with warnings.catch_warnings(record=True) as caught:
             warnings.simplefilter("always")
-            while (i := ends.take(front=True)) is not None:
+            i: int | None = 0
+            while i is not None:
                 sec = _build_one(order[i], inp)
                 out[sec.id] = pickle.dumps(sec, protocol=pickle.HIGHEST_PROTOCOL)
                 if draw:
                     drawn[sec.id] = _drawn(sec)
+                i = queue.take()
         ws = [(str(w.message), w.category, w.filename, w.lineno) for w in caught]
         with open(path, "wb") as f:
             pickle.dump((out, ws, drawn), f, protocol=pickle.HIGHEST_PROTOCOL)
