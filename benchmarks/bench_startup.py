@@ -3,7 +3,8 @@
 Each is a fresh process (as a user runs it), timed wall-clock from start to exit.  The
 baseline is the floor every one of them pays: a Python process that imports numpy.
 ``demo`` writes the full report (every section, every figure rendered once as PNG;
-two processes render on two usable cores) into a temporary directory.
+two processes build the sections and render their figures on two usable cores) into a
+temporary directory.
 
 Run: ``python benchmarks/bench_startup.py`` (or ``python -m benchmarks --only startup``).
 """
