@@ -283,8 +283,7 @@ def _shared_imports() -> None:
     import importlib
 
     for name in ("matplotlib.figure", "matplotlib.backends.backend_agg", "scipy.linalg",
-                 "scipy.optimize", "aeroftc.plots", "aeroftc.methods", "aeroftc.margins",
-                 "aeroftc.regions", "aeroftc.simulation"):
+                 "scipy.optimize", "aeroftc.plots"):
         with contextlib.suppress(ImportError):
             importlib.import_module(name)
 
