@@ -146,3 +146,17 @@ def test_no_fork_when_turned_off_or_too_few_sections(monkeypatch: pytest.MonkeyP
     assert not _forks(specs)
     monkeypatch.setenv("AEROFTC_RENDER_WORKERS", "2")
     assert _forks(specs) and not _forks(specs[:1])
+
+
+@pytest.mark.parametrize("workers", ["1", "2"])
+def test_a_repeated_section_id_is_built_twice(monkeypatch: pytest.MonkeyPatch,
+                                              workers: str) -> None:
+    """A user's list may name two sections alike: both are built, in the list's order."""
+    _sections(monkeypatch)
+    specs = list(report_mod.SECTIONS)
+    specs.append(report_mod.SectionSpec("spy", "Spy again", _spy, cost=50.0))
+    monkeypatch.setattr(report_mod, "SECTIONS", tuple(specs))
+    rep = _build(monkeypatch, workers)
+    assert [s.id for s in rep.sections] == ["model", "spy", "reconfiguration", "front",
+                                            "coverage", "sleepy", "spy"]
+    assert [s.title for s in rep.sections if s.id == "spy"] == ["Spy", "Spy"]

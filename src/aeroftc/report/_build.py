@@ -211,11 +211,11 @@ def _build_sections(specs: list[SectionSpec], inp: DemoInput,
     ``draw``, each process also renders the figures of each section it built (the child
     pickles its sections first: the figures arrive undrawn) and the PNG bytes are returned.
     """
-    built: dict[str, Section] = {}
+    built: dict[int, Section] = {}   # by position in specs (ids of a user's list may repeat)
     pngs: dict[str, bytes] = {}
     # costliest first (longest-processing-time scheduling): the child starts with the
     # costliest, then each process takes the next as soon as it is free
-    order = sorted(specs, key=lambda sp: -float(sp.cost))
+    order = sorted(range(len(specs)), key=lambda k: -float(specs[k].cost))
     pid, path, fd, queue = 0, "", -1, None
     got = None
     try:
@@ -228,23 +228,25 @@ def _build_sections(specs: list[SectionSpec], inp: DemoInput,
             except OSError:  # pragma: no cover - out of processes: build everything here
                 queue, pid = None, 0
             if pid == 0 and queue is not None:  # the child: build, send, leave, no cleanup
-                _child_build(order, queue, inp, path, draw)
+                _child_build([specs[k] for k in order], queue, inp, path, draw)
+        n = 0
         while True:
             if queue is None:
-                k = len(built)
-                spec = specs[k] if k < len(specs) else None
+                k: int | None = n if n < len(specs) else None
+                n += 1
             else:
                 i = queue.take()
-                spec = None if i is None else order[i]
-            if spec is None:
+                k = None if i is None else order[i]
+            if k is None:
                 break
+            spec = specs[k]
             if on_step:
                 _call_on_step(on_step, "start", spec, None)
-            built[spec.id] = _build_one(spec, inp)
+            built[k] = _build_one(spec, inp)
             if draw:
-                pngs.update(_drawn(built[spec.id]))
+                pngs.update(_drawn(built[k]))
             if on_step:
-                _call_on_step(on_step, "done", spec, built[spec.id])
+                _call_on_step(on_step, "done", spec, built[k])
         got = _child_result(pid, path) if pid else None
         pid = 0
     finally:
@@ -260,21 +262,22 @@ def _build_sections(specs: list[SectionSpec], inp: DemoInput,
     if got is not None:
         for w in got[1]:
             warnings.warn_explicit(*w)
-    for spec in specs:
-        if spec.id not in built:
+    theirs = {} if got is None else {order[i]: i for i in got[0]}  # position: child's index
+    for k, spec in enumerate(specs):
+        if k not in built:
             if on_step:
                 _call_on_step(on_step, "start", spec, None)
-            sec = got[0].get(spec.id) if got is not None else None
-            if sec is None:
+            if k in theirs:
+                sec = got[0][theirs[k]]  # type: ignore[index]
+                pngs.update(got[2].get(theirs[k], {}))  # type: ignore[index]
+            else:
                 sec = _build_one(spec, inp)
                 if draw:
                     pngs.update(_drawn(sec))
-            else:
-                pngs.update(got[2].get(spec.id, {}))
-            built[spec.id] = sec
+            built[k] = sec
             if on_step:
-                _call_on_step(on_step, "done", spec, built[spec.id])
-    return [built[s.id] for s in specs], pngs
+                _call_on_step(on_step, "done", spec, sec)
+    return [built[k] for k in range(len(specs))], pngs
 
 
 def _shared_imports() -> None:
@@ -303,9 +306,9 @@ def _child_build(order: list[SectionSpec], queue: _Queue, inp: DemoInput, path: 
             i: int | None = 0
             while i is not None:
                 sec = _build_one(order[i], inp)
-                out[sec.id] = pickle.dumps(sec, protocol=pickle.HIGHEST_PROTOCOL)
+                out[i] = pickle.dumps(sec, protocol=pickle.HIGHEST_PROTOCOL)
                 if draw:
-                    drawn[sec.id] = _drawn(sec)
+                    drawn[i] = _drawn(sec)
                 i = queue.take()
         ws = [(str(w.message), w.category, w.filename, w.lineno) for w in caught]
         with open(path, "wb") as f:
@@ -316,10 +319,10 @@ def _child_build(order: list[SectionSpec], queue: _Queue, inp: DemoInput, path: 
     os._exit(code)
 
 
-def _child_result(pid: int, path: str) -> tuple[dict[str, Section], list[tuple[Any, ...]],
-                                                dict[str, dict[str, bytes]]] | None:
-    """Wait for the child; its sections, warnings and PNGs, or None if it failed in any
-    way."""
+def _child_result(pid: int, path: str) -> tuple[dict[int, Section], list[tuple[Any, ...]],
+                                                dict[int, dict[str, bytes]]] | None:
+    """Wait for the child; its sections and PNGs (by index in the cost order) and warnings,
+    or None if it failed in any way."""
     _, status = os.waitpid(pid, 0)
     if not (os.WIFEXITED(status) and os.WEXITSTATUS(status) == 0):
         return None
