@@ -2,10 +2,18 @@
 
 from __future__ import annotations
 
+import contextlib
 import datetime as _dt
+import os
+import pickle
+import signal
+import struct
+import sys
+import tempfile
 import time
+import warnings
 from collections.abc import Callable, Iterable, Mapping
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 
 from ..errors import AeroftcError, ReportError, type_error
 from ..failures import parse_failures
@@ -50,6 +58,7 @@ def build_report(
     *,
     only: Iterable[str] | None = None,
     on_step: Callable[[str, SectionSpec, Section | None], None] | None = None,
+    _draw: bool = False,
 ) -> Report:
     """Run every section builder and collect the report.
 
@@ -72,6 +81,13 @@ def build_report(
     Returns
     -------
     Report
+
+    Notes
+    -----
+    ``_draw=True`` (private, for ``aeroftc demo``, which writes the report at once): each
+    process also renders its sections' figures as PNG as soon as they are built, and
+    :func:`write_report` uses those bytes instead of drawing the figures again.  Only for
+    a caller that does not change the figures in between.
     """
     from .. import __version__
 
@@ -104,40 +120,219 @@ def build_report(
         unknown = wanted - {s.id for s in SECTIONS}
         if unknown:
             raise ReportError(f"unknown section(s) {sorted(unknown)}; sections: {ids}")
-    sections = []
-    for spec in SECTIONS:
-        if wanted is not None and spec.id not in wanted:
-            continue
-        if on_step:
-            _call_on_step(on_step, "start", spec, None)
-        t = time.perf_counter()
-        if spec.needs_loop and inp.loop is None:
-            sec = Section(id=spec.id, title=spec.title, skipped=(
-                "no feedback loop was given: pass --loop FILE (or loop=...) to analyse the "
-                "stability of your own control system"))
-        elif spec.builtin_only and not inp.builtin:
-            sec = Section(id=spec.id, title=spec.title, skipped=(
-                "needs a controller for your aircraft: in Python, "
-                "aeroftc.reconfigured_cases(model, failed, controller) with an "
-                "aeroftc.Controller"))
-        else:
-            try:
-                sec = spec.build(inp)
-            except ValueError as exc:  # every aeroftc input error is a ValueError
-                sec = Section(id=spec.id, title=spec.title, skipped=(
-                    f"cannot be computed for this input: {' '.join(str(exc).split())}"))
-        sec = _with_seconds(sec, time.perf_counter() - t)
-        sections.append(sec)
-        if on_step:
-            _call_on_step(on_step, "done", spec, sec)
+    todo = [spec for spec in SECTIONS if wanted is None or spec.id in wanted]
+    sections, pngs = _build_sections(todo, inp, on_step, draw=bool(_draw))
     loop_name = None if inp.loop is None else getattr(inp.loop, "name", None) or type(
         inp.loop).__name__
-    return Report(
+    rep = Report(
         title=f"aeroftc report: {ac.name}, failed {failure.label()}",
         model=ac.name, failed=failure.label(), builtin=builtin,
         loop=None if loop_name is None else str(loop_name), sections=tuple(sections),
         created_utc=_dt.datetime.now(_dt.UTC).strftime("%Y-%m-%d %H:%M:%S UTC"),
         version=__version__, seconds=time.perf_counter() - t0)
+    if _draw:  # not a field: the drawn bytes are no part of the report's value
+        object.__setattr__(rep, "_drawn_pngs", pngs)
+    return rep
+
+
+def _build_one(spec: SectionSpec, inp: DemoInput) -> Section:
+    """One section: built, or skipped with the reason; its wall time recorded."""
+    t = time.perf_counter()
+    if spec.needs_loop and inp.loop is None:
+        sec = Section(id=spec.id, title=spec.title, skipped=(
+            "no feedback loop was given: pass --loop FILE (or loop=...) to analyse the "
+            "stability of your own control system"))
+    elif spec.builtin_only and not inp.builtin:
+        sec = Section(id=spec.id, title=spec.title, skipped=(
+            "needs a controller for your aircraft: in Python, "
+            "aeroftc.reconfigured_cases(model, failed, controller) with an "
+            "aeroftc.Controller"))
+    else:
+        try:
+            sec = spec.build(inp)
+        except ValueError as exc:  # every aeroftc input error is a ValueError
+            sec = Section(id=spec.id, title=spec.title, skipped=(
+                f"cannot be computed for this input: {' '.join(str(exc).split())}"))
+    return _with_seconds(sec, time.perf_counter() - t)
+
+
+def _forks(specs: list[SectionSpec]) -> bool:
+    """Whether a second process builds some of ``specs``: not when forking does not pay or
+    is not safe (fewer than four sections, one usable core, not Linux, a non-daemon thread,
+    ``AEROFTC_RENDER_WORKERS=1``: see :func:`aeroftc.report._render._render_workers`)."""
+    return len(specs) >= 2 and _face()._render_workers(len(specs)) >= 2
+
+
+class _Queue:
+    """The next index of a list shared by the two processes of a fork (anonymous shared
+    memory and a POSIX record lock): index 0 is the child's from the start, then each
+    process takes the next one as soon as it is free."""
+
+    def __init__(self, n: int, fd: int) -> None:
+        import mmap
+
+        self.fd, self.n = fd, n
+        self.mem = mmap.mmap(-1, 8)   # MAP_SHARED: both processes see one copy
+        self.mem[:8] = struct.pack("q", 1)
+
+    def take(self) -> int | None:
+        import fcntl
+
+        fcntl.lockf(self.fd, fcntl.LOCK_EX)
+        try:
+            (i,) = struct.unpack("q", self.mem[:8])
+            if i >= self.n:
+                return None
+            self.mem[:8] = struct.pack("q", i + 1)
+            return i
+        finally:
+            fcntl.lockf(self.fd, fcntl.LOCK_UN)
+
+
+def _drawn(sec: Section) -> dict[str, bytes]:
+    """The section's figures rendered as PNG, by ``<section>_<name>``."""
+    return {f"{sec.id}_{f.name}": _face()._figure_bytes(f.figure, "png") for f in sec.figures}
+
+
+def _build_sections(specs: list[SectionSpec], inp: DemoInput,
+                    on_step: Callable[[str, SectionSpec, Section | None], None] | None,
+                    *, draw: bool = False) -> tuple[list[Section], dict[str, bytes]]:
+    """Build ``specs``; with two usable cores a forked child builds some of them at the
+    same time: costliest first (``SectionSpec.cost``), the child starting with the
+    costliest, each process taking the next section as soon as it is free (a cost guessed
+    wrong costs little waiting).
+
+    The child shares everything in memory at the fork (the inputs, the imported modules) and
+    sends its sections back pickled, figures included (a figure not yet drawn pickles to
+    the same picture).  It records the warnings its builders raise; they are raised again
+    here.  Should the child fail in any way (a builder's exception included), its sections
+    are built here, so the report, and any error, never depend on the child.  ``on_step``
+    is called in this process only: for the child's sections once they arrive.  With
+    ``draw``, each process also renders the figures of each section it built (the child
+    pickles its sections first: the figures arrive undrawn) and the PNG bytes are returned.
+    """
+    built: dict[int, Section] = {}   # by position in specs (ids of a user's list may repeat)
+    pngs: dict[str, bytes] = {}
+    # costliest first (longest-processing-time scheduling): the child starts with the
+    # costliest, then each process takes the next as soon as it is free
+    order = sorted(range(len(specs)), key=lambda k: -float(specs[k].cost))
+    pid, path, fd, queue = 0, "", -1, None
+    got = None
+    try:
+        if _forks(specs):
+            _shared_imports()
+            fd, path = tempfile.mkstemp(prefix=".aeroftc-sections-", suffix=".pickle")
+            queue = _Queue(len(order), fd)
+            try:
+                pid = os.fork()
+            except OSError:  # pragma: no cover - out of processes: build everything here
+                queue, pid = None, 0
+            if pid == 0 and queue is not None:  # the child: build, send, leave, no cleanup
+                _child_build([specs[k] for k in order], queue, inp, path, draw)
+        n = 0
+        while True:
+            if queue is None:
+                k: int | None = n if n < len(specs) else None
+                n += 1
+            else:
+                i = queue.take()
+                k = None if i is None else order[i]
+            if k is None:
+                break
+            spec = specs[k]
+            if on_step:
+                _call_on_step(on_step, "start", spec, None)
+            built[k] = _build_one(spec, inp)
+            if draw:
+                pngs.update(_drawn(built[k]))
+            if on_step:
+                _call_on_step(on_step, "done", spec, built[k])
+        got = _child_result(pid, path) if pid else None
+        pid = 0
+    finally:
+        if pid:  # interrupted here (or an error): the child's work is not wanted
+            with contextlib.suppress(OSError):
+                os.kill(pid, signal.SIGKILL)
+                os.waitpid(pid, 0)
+        if fd >= 0:
+            os.close(fd)
+        if path:
+            with contextlib.suppress(OSError):
+                os.unlink(path)
+    if got is not None:
+        for w in got[1]:
+            warnings.warn_explicit(*w)
+    theirs = {} if got is None else {order[i]: i for i in got[0]}  # position: child's index
+    for k, spec in enumerate(specs):
+        if k not in built:
+            if on_step:
+                _call_on_step(on_step, "start", spec, None)
+            if k in theirs:
+                sec = got[0][theirs[k]]  # type: ignore[index]
+                pngs.update(got[2].get(theirs[k], {}))  # type: ignore[index]
+            else:
+                sec = _build_one(spec, inp)
+                if draw:
+                    pngs.update(_drawn(sec))
+            built[k] = sec
+            if on_step:
+                _call_on_step(on_step, "done", spec, sec)
+    return [built[k] for k in range(len(specs))], pngs
+
+
+def _shared_imports() -> None:
+    """Import, before the fork, what the builders of both processes import (else each
+    process pays for it): the drawing (matplotlib and its Agg canvas) and the numerics."""
+    import importlib
+
+    for name in ("matplotlib.figure", "matplotlib.backends.backend_agg", "scipy.linalg",
+                 "scipy.optimize", "aeroftc.plots"):
+        with contextlib.suppress(ImportError):
+            importlib.import_module(name)
+
+
+def _child_build(order: list[SectionSpec], queue: _Queue, inp: DemoInput, path: str,
+                 draw: bool) -> None:
+    """In the forked child: build ``order[0]`` and the sections it takes from ``queue`` (and,
+    with ``draw``, render their figures after pickling them), write them, the warnings and
+    the PNGs to ``path``, exit (code 0 only when every section it took is in the file)."""
+    code = 1
+    try:
+        # never write to the parent's terminal (a progress display may own it)
+        sys.stdout = sys.stderr = open(os.devnull, "w")  # noqa: SIM115 - the child exits
+        out, drawn = {}, {}
+        with warnings.catch_warnings(record=True) as caught:
+            warnings.simplefilter("always")
+            i: int | None = 0
+            while i is not None:
+                sec = _build_one(order[i], inp)
+                out[i] = pickle.dumps(sec, protocol=pickle.HIGHEST_PROTOCOL)
+                if draw:
+                    drawn[i] = _drawn(sec)
+                i = queue.take()
+        ws = [(str(w.message), w.category, w.filename, w.lineno) for w in caught]
+        with open(path, "wb") as f:
+            pickle.dump((out, ws, drawn), f, protocol=pickle.HIGHEST_PROTOCOL)
+        code = 0
+    except BaseException:  # noqa: BLE001, S110 - the parent builds them instead
+        pass
+    os._exit(code)
+
+
+def _child_result(pid: int, path: str) -> tuple[dict[int, Section], list[tuple[Any, ...]],
+                                                dict[int, dict[str, bytes]]] | None:
+    """Wait for the child; its sections and PNGs (by index in the cost order) and warnings,
+    or None if it failed in any way."""
+    _, status = os.waitpid(pid, 0)
+    if not (os.WIFEXITED(status) and os.WEXITSTATUS(status) == 0):
+        return None
+    try:
+        with open(path, "rb") as f:
+            out, ws, drawn = pickle.load(f)  # noqa: S301 - our own child wrote it, just now
+        secs = {k: pickle.loads(v) for k, v in out.items()}  # noqa: S301 - the same
+    except Exception:  # noqa: BLE001 - e.g. a builder's object that does not unpickle
+        return None
+    return secs, ws, drawn
 
 
 def _with_seconds(sec: Section, seconds: float) -> Section:
