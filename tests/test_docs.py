@@ -131,7 +131,8 @@ def test_report_face_is_its_all_and_the_replaceable_steps() -> None:
     names = {n for n, v in vars(face).items()
              if not n.startswith("__") and n != "annotations"
              and not isinstance(v, types.ModuleType)}
-    assert names == set(face.__all__) | {"_figure_bytes", "_render_pngs", "_wait_child"}
+    assert names == set(face.__all__) | {"_figure_bytes", "_render_pngs",
+                                         "_render_workers", "_wait_child"}
 
 
 def test_api_page_lists_the_whole_public_api() -> None:

@@ -42,16 +42,17 @@ Examples
 from __future__ import annotations
 
 # ruff: noqa: F401 - the re-exports are the point of this module
-# The public face is ``__all__``.  Three private helpers are also here, and only because they
+# The public face is ``__all__``.  Four private helpers are also here, and only because they
 # are the package's replaceable steps: the render and write steps look up ``SECTIONS``,
-# ``_figure_bytes``, ``_wait_child`` and ``_render_pngs`` through this package at run time, so
-# that replacing one on ``aeroftc.report`` (a shorter report, a test's stand-in) takes effect.
+# ``_figure_bytes``, ``_wait_child``, ``_render_pngs`` and ``_render_workers`` through this
+# package at run time, so that replacing one on ``aeroftc.report`` (a shorter report, a
+# test's stand-in) takes effect.
 # Everything else internal is imported from its own private module (``report._sections.region``,
 # ``report._write``, ...), tests included.
 from ._build import build_report
 from ._model import DemoInput, Report, ReportFigure, ReportFiles, ReportTable, Section, SectionSpec
 from ._papers import PAPER1
-from ._render import _figure_bytes, _render_pngs, _wait_child, render_html
+from ._render import _figure_bytes, _render_pngs, _render_workers, _wait_child, render_html
 from ._sections import SECTIONS
 from ._write import write_report
 
