@@ -876,6 +876,250 @@ def _propagate(Phi: np.ndarray, Gam: np.ndarray, Z: np.ndarray, W: np.ndarray) -
         z = Z[:, b + ll]
 
 
+class _Tally:
+    """The limit bookkeeping of :class:`LimitUse` for S runs, fed block by block in time.
+
+    :meth:`add` takes time-major blocks ``demand`` (T, S, n) (and the rate flags) in order;
+    counts, extremes and the edges of the periods beyond a limit are carried from block
+    to block, so the numbers are those of the whole histories at once (comparisons,
+    counts, maxima: no rounding)."""
+
+    def __init__(self, S: int, n: int, N: int, lo: np.ndarray, hi: np.ndarray) -> None:
+        self.S, self.n, self.N, self.lo, self.hi = S, n, N, lo, hi
+        self.n_on = np.zeros((S, n), np.int64)       # samples beyond a limit (either side)
+        self.n_rate = np.zeros((S, n), np.int64)
+        self.dmax = np.full((S, n), -np.inf)
+        self.dmin = np.full((S, n), np.inf)
+        self.prev = {"upper": np.zeros((S, n), bool), "lower": np.zeros((S, n), bool)}
+        self.starts: dict[str, list[np.ndarray]] = {"upper": [], "lower": []}
+        self.ends: dict[str, list[np.ndarray]] = {"upper": [], "lower": []}
+        self.t0 = 0
+
+    def add(self, demand: np.ndarray, rate_hit: np.ndarray | None) -> None:
+        T = demand.shape[0]
+        t0, self.t0 = self.t0, self.t0 + T
+        # sample k holds over [t_k, t_k + dt); the last sample (t_final) closes the run
+        cnt = T if t0 + T < self.N else T - 1
+        over, under = _outside(demand, self.lo, self.hi)             # (T, S, n)
+        u8 = np.uint8
+        if cnt > 0:
+            on = over[:cnt] | under[:cnt] if under[:cnt].any() else over[:cnt]
+            self.n_on += np.add.reduce(on.view(u8), axis=0, dtype=np.int32)
+            if rate_hit is not None:
+                self.n_rate += np.add.reduce(rate_hit[:cnt].view(u8), axis=0, dtype=np.int32)
+        np.maximum(self.dmax, demand.max(axis=0), out=self.dmax)
+        np.minimum(self.dmin, demand.min(axis=0), out=self.dmin)
+        for side, mask in (("upper", over), ("lower", under)):
+            prev = self.prev[side]
+            if not (prev.any() or mask.any()):
+                continue
+            # the samples where the mask changes (a period starts where the mask is then
+            # True, ends where False); the changes are sparse: look for them in 8-byte words
+            size = mask.size
+            buf = np.zeros(-(-size // 8) * 8, np.uint8)
+            ch = buf[:size].view(bool).reshape(mask.shape)
+            np.not_equal(mask[0], prev, out=ch[0])
+            np.not_equal(mask[1:], mask[:-1], out=ch[1:])
+            words = np.flatnonzero(buf.view(np.uint64))
+            if words.size:
+                at = (words[:, None] * 8 + np.arange(8)).ravel()
+                at = at[buf[at] != 0]
+                k, s, j = np.unravel_index(at, mask.shape)
+                begins = mask.reshape(-1)[at]
+                for store, sel in ((self.starts, begins), (self.ends, ~begins)):
+                    if sel.any():
+                        store[side].append(np.stack([s[sel], j[sel], k[sel] + t0]))
+            self.prev[side] = mask[-1].copy()
+
+    def uses(self, time: np.ndarray, surfaces: Sequence[str], dt: float
+             ) -> list[tuple[LimitUse, ...]]:
+        lo, hi, S = self.lo, self.hi, self.S
+        dmax, dmin = self.dmax, self.dmin
+        lims = (lo, hi)
+        # needed / available travel on the side demanded (inf past a limit of 0, 0 if unlimited)
+        rh = limit_use(dmax, np.zeros_like(dmax), lims)[0]
+        rl = limit_use(np.zeros_like(dmin), dmin, lims)[0]
+        peak_ratio = np.maximum(rh, rl)
+        peak_demand = np.where(rh >= rl, dmax, dmin)
+        on_time = self.n_on * dt
+        rate_time = self.n_rate * dt
+        periods: dict[tuple[int, int], list[tuple[float, float, str]]] = {}
+        t_end = float(time[-1])
+        for side in ("upper", "lower"):
+            s_open, j_open = np.nonzero(self.prev[side])     # still beyond at t_final
+            ends = self.ends[side] + [np.stack([s_open, j_open, np.full(s_open.size, self.N)])]
+            if not self.starts[side]:
+                continue
+            a = np.concatenate(self.starts[side], axis=1)
+            b = np.concatenate(ends, axis=1)
+            a = a[:, np.lexsort(a[::-1])]                    # by run, surface, time
+            b = b[:, np.lexsort(b[::-1])]                    # periods alternate: pair them
+            for s, j, ka, kb in zip(a[0].tolist(), a[1].tolist(), a[2].tolist(),
+                                    b[2].tolist(), strict=True):
+                periods.setdefault((s, j), []).append(
+                    (float(time[ka]), float(min(time[kb - 1] + dt, t_end)), side))
+        out = []
+        for s in range(S):
+            row = []
+            for j, name in enumerate(surfaces):
+                intervals = sorted(periods.get((s, j), ()))
+                row.append(LimitUse(
+                    surface=name, lower_deg=float(lo[j]), upper_deg=float(hi[j]),
+                    time_on_limit_s=round(float(on_time[s, j]), 12),
+                    intervals=tuple(intervals),
+                    time_rate_limited_s=round(float(rate_time[s, j]), 12),
+                    peak_ratio=float(peak_ratio[s, j]), peak_demand_deg=float(peak_demand[s, j]),
+                    max_demand_deg=float(dmax[s, j]), min_demand_deg=float(dmin[s, j])))
+            out.append(tuple(row))
+        return out
+
+
+#: At most this many scenarios advance together in :func:`_run_open`.
+_BATCH_ROWS = 512
+#: From this many scenarios on, :func:`_run_open` advances the whole batch one step at a
+#: time (one small matrix product per step); below, each scenario in blocks of steps
+#: (:func:`_propagate`), which costs more arithmetic but fewer Python steps.
+_STEPWISE_FROM = 16
+
+
+def _open_bytes_per_step(n: int, nz: int) -> int:
+    """Working bytes of one scenario-step in :func:`_run_open`: pilot, demand, actuator
+    input, its unclipped copy (rate limits) and two state rows (8 bytes each), the masks
+    and their edges (1 byte each)."""
+    return 8 * (4 * n + 2 * nz) + 8 * n
+
+
+def _command_key(cmd: Command) -> tuple[Any, ...]:
+    """Equal keys: equal samples (tables by identity: their arrays are not hashed)."""
+    return tuple((s.channel, s.kind, s.amplitude_deg, s.start_s, s.duration_s,
+                  s.frequency_hz) if s.kind != "table" else ("table", id(s))
+                 for s in cmd.signals)
+
+
+def _run_open(model: Aircraft, plant: _Plant, cases: list[_Case], time: np.ndarray,
+              dt: float, kept: slice) -> list[SimulationResult]:
+    """Simulate open-loop scenarios (no controller, no allocator) sharing one
+    discretisation: the batch advances together in time-major blocks of bounded memory.
+
+    A block of ``T`` steps holds at most a quarter of :data:`SIM_CHUNK_BYTES`.  Per block:
+    the pilot commands (each distinct command evaluated once),
+    the demands ``H u`` (one product per distinct ``H``), the clipping and rate
+    limiting, the state ``z_{k+1} = Φ z_k + Γ w_k`` for every scenario at once, the
+    limit bookkeeping (:class:`_Tally`) and the copy of the samples kept."""
+    S, N = len(cases), time.size
+    n, m = model.n_surfaces, plant.m
+    lo, hi = (np.asarray(v, float) for v in model.limits_deg)
+    rate = None if model.rate_limits_deg_s is None else np.asarray(model.rate_limits_deg_s)
+    if rate is not None and not np.any(np.isfinite(rate)):
+        rate = None
+    tau = np.zeros(n) if model.time_constants_s is None else np.asarray(model.time_constants_s)
+    lag, nl = plant.lag, int(plant.lag.sum())
+    li = np.flatnonzero(lag)
+    step_room = None if rate is None else np.where(lag, np.where(lag, rate, 1.0) * tau,
+                                                   rate * dt)  # no inf * 0
+    nz = m + nl
+    kidx = np.arange(N)[kept]
+    nk = kidx.size
+    every = None if kept == slice(None) else kidx
+    Kx, Kp, Kd, Kw = (np.empty((S, nk, c)) for c in (m, n, n, n))
+    T = int(max(1, min(N, (SIM_CHUNK_BYTES // 4) // (S * _open_bytes_per_step(n, nz)))))
+    cmds: dict[tuple[Any, ...], tuple[Command, list[int]]] = {}
+    laws: dict[bytes, tuple[np.ndarray | None, list[int]]] = {}
+    eye = np.eye(n)
+    for s, c in enumerate(cases):
+        cmds.setdefault(_command_key(c.command), (c.command, []))[1].append(s)  # type: ignore
+        Hc = eye if c.H is None else c.H
+        laws.setdefault(Hc.tobytes(), (None if np.array_equal(Hc, eye) else Hc, []))[1].append(s)
+    groups_c = [(cmd, idx[0] if len(idx) == 1 else idx) for cmd, idx in cmds.values()]
+    groups_h = [(None if Hc is None else np.ascontiguousarray(Hc.T), idx)
+                for Hc, idx in laws.values()]
+    z = np.zeros((S, nz))
+    z[:, :m] = np.stack([c.x0 for c in cases])
+    PhiT, GamT = np.ascontiguousarray(plant.Phi.T), np.ascontiguousarray(plant.Gam.T)
+    stepwise = S >= _STEPWISE_FROM
+    Pb, Db, Wb = (np.empty((T, S, n)) for _ in range(3))
+    Zb = np.empty((T, S, nz))
+    lo_t, hi_t = np.tile(lo, S), np.tile(hi, S)
+    if step_room is not None:
+        posb = np.empty((T, S, n))
+        hitb = np.empty((T, S, n), bool)
+        a = np.zeros(n)
+        a[lag] = plant.decay
+        b = 1.0 - a
+        ref = np.zeros((S, n))       # last held input (ideal) or the lag state (exact)
+        t1, t2 = np.empty_like(ref), np.empty_like(ref)
+    tally = _Tally(S, n, N, lo, hi)
+    tmp = np.empty((S, nz))
+    mm, add, sub, mul, mx, mn = (np.matmul, np.add, np.subtract, np.multiply, np.maximum,
+                                 np.minimum)
+    surfaces = model.surfaces
+    for t0 in range(0, N, T):
+        Tb = min(T, N - t0)
+        P, D, W, Z = Pb[:Tb], Db[:Tb], Wb[:Tb], Zb[:Tb]
+        tb = time[t0:t0 + Tb]
+        for cmd, idx in groups_c:
+            P[:, idx] = cmd.evaluate(tb, surfaces)[:, None] if isinstance(idx, list) \
+                else cmd.evaluate(tb, surfaces)  # type: ignore[arg-type]
+        for HT, idx in groups_h:
+            if len(idx) == S:
+                src = P.reshape(Tb * S, n)
+                if HT is None:
+                    D[:] = P
+                else:
+                    mm(src, HT, out=D.reshape(Tb * S, n))
+            elif HT is None:
+                D[:, idx] = P[:, idx]
+            else:
+                D[:, idx] = (P[:, idx].reshape(-1, n) @ HT).reshape(Tb, len(idx), n)
+        W2, D2 = W.reshape(Tb, S * n), D.reshape(Tb, S * n)
+        mx(D2, lo_t, out=W2)                    # = np.clip(demand, lo, hi), faster
+        mn(W2, hi_t, out=W2)
+        hit = None
+        if step_room is not None:
+            # the actuators do not depend on x: their own recursion first
+            pos = posb[:Tb]
+            pos[:] = W
+            for k in range(Tb):                 # in place: no allocation per step
+                wk = W[k]
+                sub(ref, step_room, out=t1)
+                add(ref, step_room, out=t2)
+                mx(pos[k], t1, out=wk)
+                mn(wk, t2, out=wk)
+                mul(a, ref, out=ref)
+                mul(b, wk, out=t1)
+                add(ref, t1, out=ref)
+            hit = hitb[:Tb]
+            np.greater(np.abs(W - pos), _RATE_TOL * (1.0 + np.abs(W)), out=hit)
+        Z[0] = z
+        if stepwise:                            # the whole batch, one product per step
+            if Tb > 1:
+                mm(W[:Tb - 1].reshape(-1, n), GamT, out=Z[1:].reshape(-1, nz))
+            for k in range(Tb - 1):
+                mm(Z[k], PhiT, out=tmp)
+                add(Z[k + 1], tmp, out=Z[k + 1])
+        else:
+            _propagate(plant.Phi, plant.Gam, Z.transpose(1, 0, 2), W.transpose(1, 0, 2))
+        if t0 + Tb < N:
+            z = Z[Tb - 1] @ PhiT
+            z += W[Tb - 1] @ GamT
+        tally.add(D, hit)
+        i0, i1 = np.searchsorted(kidx, (t0, t0 + Tb))
+        if i1 > i0:
+            rows: Any = slice(None) if every is None else kidx[i0:i1] - t0
+            Kx[:, i0:i1] = Z[rows, :, :m].transpose(1, 0, 2)
+            Kp[:, i0:i1] = P[rows].transpose(1, 0, 2)
+            Kd[:, i0:i1] = D[rows].transpose(1, 0, 2)
+            Kw[:, i0:i1] = W[rows].transpose(1, 0, 2)
+            if nl:
+                Kw[:, i0:i1, li] = Z[rows, :, m:].transpose(1, 0, 2)
+    uses = tally.uses(time, surfaces, dt)  # type: ignore[arg-type]
+    fb = np.zeros((nk, n))
+    tk = time[kept]
+    return [_finish(model, c, {"x": Kx[s], "pilot": Kp[s], "fb": fb, "demand": Kd[s],
+                               "defl": Kw[s]}, tk, dt, slice(None), uses[s])
+            for s, c in enumerate(cases)]
+
+
 def _allocate(case: _Case, u: np.ndarray, n: int) -> np.ndarray:
     try:
         out = case.allocator(u.copy())  # type: ignore[misc]
@@ -1207,10 +1451,16 @@ def simulate_many(
         plant = _plant(model, cases[idx[0]].failure.effectiveness, h)
         # scenarios without feedback or allocator take the fast, precomputed-input path
         fast = [i for i in idx if cases[i].law is None and cases[i].allocator is None]
-        slow = [i for i in idx if i not in fast]
-        for part in (fast, slow):
-            nc = None if part is fast else max(
-                (cases[i].law.n_states for i in part if cases[i].law is not None), default=0)
+        fast_set = set(fast)
+        slow = [i for i in idx if i not in fast_set]
+        for a in range(0, len(fast), _BATCH_ROWS):  # time-major blocks, bounded memory
+            chunk = fast[a:a + _BATCH_ROWS]
+            for i, res in zip(chunk, _run_open(model, plant, [cases[i] for i in chunk],
+                                               time, h, kept), strict=True):
+                results[i] = res
+        for part in (slow,):
+            nc = max((cases[i].law.n_states for i in part if cases[i].law is not None),
+                     default=0)
             rows = _sim_chunk_rows(model, time.size, nc)
             for a in range(0, len(part), rows):     # bounded working memory per chunk
                 chunk = part[a:a + rows]
