@@ -124,3 +124,154 @@ def test_refuses_before_simulating_and_says_what_to_keep() -> None:
                 {"max_memory": 0}, {"max_memory": "1GB"}):
         with pytest.raises(SimulationError):
             aeroftc.simulate_many(AC, runs[:1], t_final=1.0, **bad)
+
+
+# --- the time-major batch engine against separate calls ---------------------------------
+def _random_command(rng: np.random.Generator) -> str:
+    parts = []
+    for _ in range(int(rng.integers(1, 4))):
+        ch = AC.surfaces[int(rng.integers(len(AC.surfaces)))]
+        a, at = round(float(rng.uniform(-12, 12)), 3), round(float(rng.uniform(0, 1.5)), 2)
+        kind = ["step", "doublet", "ramp", "sine", "pulse"][int(rng.integers(5))]
+        if kind == "step":
+            parts.append(f"{ch}:step:{a}@{at}")
+        elif kind == "sine":
+            parts.append(f"{ch}:sine:{a}:{round(float(rng.uniform(0.1, 2)), 2)}@{at}")
+        else:
+            parts.append(f"{ch}:{kind}:{a}:{round(float(rng.uniform(0.2, 1.5)), 2)}@{at}")
+    return ",".join(parts)
+
+
+def _random_runs(rng: np.random.Generator, count: int, *, closed: bool) -> list[aeroftc.Scenario]:
+    failures = [None, "stabilizer", "rudder@0.5", "aileron_left,elevator_right",
+                {"rudder": 0.3, "stabilizer": 0.0}]
+    runs = []
+    for i in range(count):
+        f = failures[int(rng.integers(len(failures)))]
+        law: object = ["none", "pinv", "xi=0"][int(rng.integers(3))]
+        if rng.random() < 0.15:
+            law = np.eye(8) + 0.3 * rng.standard_normal((8, 8))
+        x0 = None if rng.random() < 0.6 else 0.5 * rng.standard_normal(8)
+        ctl = LAW if closed and rng.random() < 0.3 else None
+        alloc = None
+        if closed and rng.random() < 0.1:
+            law, alloc = None, (lambda u: np.clip(1.5 * u, -6.0, 6.0))
+        runs.append(aeroftc.Scenario(_random_command(rng), failed=f, law=law, controller=ctl,
+                                     allocator=alloc, x0=x0, label=f"run {i}"))
+    return runs
+
+
+def _close(a: aeroftc.SimulationResult, b: aeroftc.SimulationResult) -> None:
+    """Within 1e-12 of each history's own scale; the limit use to 1e-12, its periods equal."""
+    assert a.label == b.label
+    for x, y in ((a.states, b.states), (a.deflection_deg, b.deflection_deg),
+                 (a.demand_deg, b.demand_deg), (a.feedback_deg, b.feedback_deg),
+                 (a.pilot_deg, b.pilot_deg), (a.outputs, b.outputs)):
+        assert x.shape == y.shape
+        np.testing.assert_allclose(x, y, rtol=0, atol=1e-12 * max(1.0, float(np.abs(y).max())))
+    for ua, ub in zip(a.limit_use, b.limit_use, strict=True):
+        assert ua.intervals == ub.intervals
+        assert (ua.time_on_limit_s, ua.time_rate_limited_s) == \
+            (ub.time_on_limit_s, ub.time_rate_limited_s)
+        for f in ("peak_ratio", "peak_demand_deg", "max_demand_deg", "min_demand_deg"):
+            assert getattr(ua, f) == pytest.approx(getattr(ub, f), rel=1e-12, abs=1e-12)
+
+
+def _lagged() -> aeroftc.Aircraft:
+    tau = np.array([0.05, 0.05, 0, 0.08, 0, 0, 0.1, 0.1])
+    rate = np.array([30.0, 30.0, np.inf, 20.0, 40.0, 40.0, 25.0, 25.0])
+    return aeroftc.Aircraft(A=AC.A, B=AC.B, states=AC.states, surfaces=AC.surfaces,
+                            lower_deg=AC.lower_deg, upper_deg=AC.upper_deg,
+                            rate_limits_deg_s=rate, time_constants_s=tau)
+
+
+@pytest.mark.parametrize("model", ["plain", "lagged"])
+def test_batch_equals_separate_simulate_calls(model: str,
+                                              monkeypatch: pytest.MonkeyPatch) -> None:
+    """Random open- and closed-loop scenarios (total and partial failures, random laws and
+    x0, allocators; actuator lags and rate limits): the batch — one time block, and many
+    small ones — gives the separate calls' histories to 1e-12 and the same limit use."""
+    ac = AC if model == "plain" else _lagged()
+    rng = np.random.default_rng(16 if model == "plain" else 61)
+    runs = _random_runs(rng, 40, closed=True)
+    tf = 3.0
+    alone = [aeroftc.simulate(ac, r.command, failed=r.failed, H=r.law, controller=r.controller,
+                              allocator=r.allocator, x0=r.x0, label=r.label, t_final=tf)
+             for r in runs]
+    batch = aeroftc.simulate_many(ac, runs, t_final=tf)
+    assert sum(r.controller is None and r.allocator is None for r in runs) >= sim._STEPWISE_FROM
+    assert any(not r.within_limits for r in alone)
+    monkeypatch.setattr(sim, "SIM_CHUNK_BYTES", 4 * 8 * sim._open_bytes_per_step(8, 16) * 37)
+    blocks = aeroftc.simulate_many(ac, runs, t_final=tf)    # time blocks of a few steps
+    for a, b, c in zip(batch, blocks, alone, strict=True):
+        _close(a, c)
+        _close(b, c)
+    if model == "lagged":
+        assert any(u.time_rate_limited_s > 0 for r in alone for u in r.limit_use)
+
+
+def test_batch_small_and_large_use_both_propagations(monkeypatch: pytest.MonkeyPatch) -> None:
+    """Below _STEPWISE_FROM scenarios the state advances in blocks of steps per scenario,
+    from it one step at a time for the batch: the two agree to 1e-12."""
+    runs = _random_runs(np.random.default_rng(3), 20, closed=False)
+    step = aeroftc.simulate_many(AC, runs, t_final=5.0)
+    monkeypatch.setattr(sim, "_STEPWISE_FROM", 10**9)
+    blocked = aeroftc.simulate_many(AC, runs, t_final=5.0)
+    for a, b in zip(step, blocked, strict=True):
+        _close(a, b)
+
+
+def _brute_limit_use(time: np.ndarray, demand: np.ndarray, rate_hit: np.ndarray,
+                     lo: np.ndarray, hi: np.ndarray, dt: float) -> list[tuple]:
+    """Periods beyond a limit, counts and extremes by a plain loop over the samples (the
+    masks themselves from the engine's tolerance test)."""
+    over, under = sim._outside(demand, lo, hi)
+    out = []
+    for j in range(demand.shape[1]):
+        intervals = []
+        for mask, side in ((over[:, j], "upper"), (under[:, j], "lower")):
+            k = 0
+            while k < mask.size:
+                if mask[k]:
+                    e = k
+                    while e < mask.size and mask[e]:
+                        e += 1
+                    intervals.append((float(time[k]), float(min(time[e - 1] + dt, time[-1])),
+                                      side))
+                    k = e
+                else:
+                    k += 1
+        on = sum(bool(over[k, j] or under[k, j]) for k in range(mask.size - 1))
+        rate = sum(bool(rate_hit[k, j]) for k in range(mask.size - 1))
+        out.append((sorted(intervals), round(on * dt, 12), round(rate * dt, 12),
+                    float(demand[:, j].max()), float(demand[:, j].min())))
+    return out
+
+
+@pytest.mark.parametrize("block", [1, 2, 7, 50])
+def test_tally_in_blocks_equals_a_plain_loop(block: int) -> None:
+    """The limit bookkeeping fed in time blocks (edges carried across, sparse change search)
+    gives the periods, times and extremes of a plain loop over every sample."""
+    rng = np.random.default_rng(block)
+    S, N, n, dt = 5, 61, 8, 0.1
+    time = np.arange(N) * dt
+    lo, hi = (np.asarray(v, float) for v in AC.limits_deg)
+    # piecewise-constant demands that cross the limits, touch them and sit on them
+    levels = rng.choice([-30.0, -1.0, 0.0, 2.0, 30.0], size=(S, 12, n))
+    demand = np.repeat(levels, 6, axis=1)[:, :N]
+    demand[0, :, 0] = hi[0]                                    # exactly on the limit
+    demand[1, -1, 1] = 99.0                                    # beyond at t_final only
+    rate_hit = rng.random((S, N, n)) < 0.2
+    tally = sim._Tally(S, n, N, lo, hi)
+    D, R = demand.transpose(1, 0, 2).copy(), rate_hit.transpose(1, 0, 2).copy()
+    for t0 in range(0, N, block):
+        tally.add(D[t0:t0 + block], R[t0:t0 + block])
+    uses = tally.uses(time, AC.surfaces, dt)
+    for s in range(S):
+        ref = _brute_limit_use(time, demand[s], rate_hit[s], lo, hi, dt)
+        for u, (iv, on, rate, dmax, dmin) in zip(uses[s], ref, strict=True):
+            assert list(u.intervals) == iv
+            assert (u.time_on_limit_s, u.time_rate_limited_s) == (on, rate)
+            assert (u.max_demand_deg, u.min_demand_deg) == (dmax, dmin)
+    assert any(u.intervals for row in uses for u in row)
+    assert uses[1][1].intervals[-1][1] == time[-1]

@@ -1177,44 +1177,10 @@ def _limit_use_many(time: np.ndarray, demand: np.ndarray, rate_hit: np.ndarray,
                     ) -> list[tuple[LimitUse, ...]]:
     """The limit use of a chunk of runs at once: ``demand``, ``rate_hit`` of shape (S, N, n)
     (the same numbers as one run at a time: comparisons, counts, maxima)."""
-    lims = (lo, hi)
-    # limit_use's `inside` of (demand, 0) and of (0, demand), one comparison each
-    over, under = _outside(demand, lo, hi)                           # (S, N, n)
-    dmax, dmin = demand.max(axis=1), demand.min(axis=1)              # (S, n)
-    # needed / available travel on the side demanded (inf past a limit of 0, 0 if unlimited)
-    rh = limit_use(dmax, np.zeros_like(dmax), lims)[0]
-    rl = limit_use(np.zeros_like(dmin), dmin, lims)[0]
-    peak_ratio = np.maximum(rh, rl)
-    peak_demand = np.where(rh >= rl, dmax, dmin)
-    # sample k holds over [t_k, t_k + dt); the last sample (t_final) closes the run
-    n_over, n_under = over[:, :-1].sum(axis=1), under[:, :-1].sum(axis=1)
-    both = np.logical_and(over[:, :-1], under[:, :-1]).sum(axis=1) if \
-        np.any(n_over) and np.any(n_under) else 0
-    on_time = (n_over + n_under - both) * dt                         # |over ∪ under|
-    rate_time = rate_hit[:, :-1].sum(axis=1) * dt
-    any_over, any_under = (n_over > 0) | over[:, -1], (n_under > 0) | under[:, -1]
-    out = []
-    for s in range(demand.shape[0]):
-        row = []
-        for j, name in enumerate(surfaces):
-            intervals: list[tuple[float, float, str]] = []
-            for mask, side, hit in ((over[s, :, j], "upper", any_over[s, j]),
-                                    (under[s, :, j], "lower", any_under[s, j])):
-                if not hit:
-                    continue
-                edges = np.diff(np.concatenate([[0], mask.astype(np.int8), [0]]))
-                starts, ends = np.flatnonzero(edges == 1), np.flatnonzero(edges == -1)
-                intervals += [(float(time[a]), float(min(time[b - 1] + dt, time[-1])), side)
-                              for a, b in zip(starts, ends, strict=True)]
-            intervals.sort()
-            row.append(LimitUse(
-                surface=name, lower_deg=float(lo[j]), upper_deg=float(hi[j]),
-                time_on_limit_s=round(float(on_time[s, j]), 12), intervals=tuple(intervals),
-                time_rate_limited_s=round(float(rate_time[s, j]), 12),
-                peak_ratio=float(peak_ratio[s, j]), peak_demand_deg=float(peak_demand[s, j]),
-                max_demand_deg=float(dmax[s, j]), min_demand_deg=float(dmin[s, j])))
-        out.append(tuple(row))
-    return out
+    S, N, n = demand.shape
+    tally = _Tally(S, n, N, lo, hi)
+    tally.add(demand.transpose(1, 0, 2), rate_hit.transpose(1, 0, 2))
+    return tally.uses(time, surfaces, dt)
 
 
 def _resolve_case(model: Aircraft, sc: Scenario, time: np.ndarray,
