@@ -1021,7 +1021,7 @@ def _run_open(model: Aircraft, plant: _Plant, cases: list[_Case], time: np.ndarr
     kidx = np.arange(N)[kept]
     nk = kidx.size
     every = None if kept == slice(None) else kidx
-    Kx, Kp, Kd, Kw = (np.empty((S, nk, c)) for c in (m, n, n, n))
+    Kx, Kw = np.empty((S, nk, m)), np.empty((S, nk, n))
     T = int(max(1, min(N, (SIM_CHUNK_BYTES // 4) // (S * _open_bytes_per_step(n, nz)))))
     cmds: dict[tuple[Any, ...], tuple[Command, list[int]]] = {}
     laws: dict[bytes, tuple[np.ndarray | None, list[int]]] = {}
@@ -1031,6 +1031,13 @@ def _run_open(model: Aircraft, plant: _Plant, cases: list[_Case], time: np.ndarr
         Hc = eye if c.H is None else c.H
         laws.setdefault(Hc.tobytes(), (None if np.array_equal(Hc, eye) else Hc, []))[1].append(s)
     groups_c = [(cmd, idx[0] if len(idx) == 1 else idx) for cmd, idx in cmds.values()]
+    # the kept pilot history of each distinct command, shared (read-only) by its scenarios,
+    # and the demand of a scenario with H = I is that history too: no copy of either
+    Kc = [np.empty((nk, n)) for _ in groups_c]
+    own = np.array([c.H is not None and not np.array_equal(c.H, eye) for c in cases])
+    d_of = np.cumsum(own) - 1                     # row of a scenario's own demand in Kd
+    Kd = np.empty((int(own.sum()), nk, n))
+    own_rows: Any = slice(None) if own.all() else np.flatnonzero(own)
     groups_h = [(None if Hc is None else np.ascontiguousarray(Hc.T), idx)
                 for Hc, idx in laws.values()]
     z = np.zeros((S, nz))
@@ -1057,9 +1064,13 @@ def _run_open(model: Aircraft, plant: _Plant, cases: list[_Case], time: np.ndarr
         Tb = min(T, N - t0)
         P, D, W, Z = Pb[:Tb], Db[:Tb], Wb[:Tb], Zb[:Tb]
         tb = time[t0:t0 + Tb]
-        for cmd, idx in groups_c:
-            P[:, idx] = cmd.evaluate(tb, surfaces)[:, None] if isinstance(idx, list) \
-                else cmd.evaluate(tb, surfaces)  # type: ignore[arg-type]
+        i0, i1 = np.searchsorted(kidx, (t0, t0 + Tb))
+        rows: Any = slice(None) if every is None else kidx[i0:i1] - t0
+        for (cmd, idx), kc in zip(groups_c, Kc, strict=True):
+            ev = cmd.evaluate(tb, surfaces)  # type: ignore[union-attr]
+            P[:, idx] = ev[:, None] if isinstance(idx, list) else ev
+            if i1 > i0:
+                kc[i0:i1] = ev[rows]
         for HT, idx in groups_h:
             if len(idx) == S:
                 src = P.reshape(Tb * S, n)
@@ -1103,19 +1114,22 @@ def _run_open(model: Aircraft, plant: _Plant, cases: list[_Case], time: np.ndarr
             z = Z[Tb - 1] @ PhiT
             z += W[Tb - 1] @ GamT
         tally.add(D, hit)
-        i0, i1 = np.searchsorted(kidx, (t0, t0 + Tb))
         if i1 > i0:
-            rows: Any = slice(None) if every is None else kidx[i0:i1] - t0
             Kx[:, i0:i1] = Z[rows, :, :m].transpose(1, 0, 2)
-            Kp[:, i0:i1] = P[rows].transpose(1, 0, 2)
-            Kd[:, i0:i1] = D[rows].transpose(1, 0, 2)
+            if Kd.shape[0]:
+                Kd[:, i0:i1] = D[rows][:, own_rows].transpose(1, 0, 2)
             Kw[:, i0:i1] = W[rows].transpose(1, 0, 2)
             if nl:
                 Kw[:, i0:i1, li] = Z[rows, :, m:].transpose(1, 0, 2)
     uses = tally.uses(time, surfaces, dt)  # type: ignore[arg-type]
     fb = np.zeros((nk, n))
     tk = time[kept]
-    return [_finish(model, c, {"x": Kx[s], "pilot": Kp[s], "fb": fb, "demand": Kd[s],
+    pil = [Kc[j] for j, (_, idx) in enumerate(groups_c)
+           for _ in (idx if isinstance(idx, list) else [idx])]
+    order = [s for _, idx in groups_c for s in (idx if isinstance(idx, list) else [idx])]
+    pilot_of = dict(zip(order, pil, strict=True))
+    return [_finish(model, c, {"x": Kx[s], "pilot": pilot_of[s], "fb": fb,
+                               "demand": Kd[d_of[s]] if own[s] else pilot_of[s],
                                "defl": Kw[s]}, tk, dt, slice(None), uses[s])
             for s, c in enumerate(cases)]
 
