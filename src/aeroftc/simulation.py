@@ -975,7 +975,7 @@ class _Tally:
 
 
 #: At most this many scenarios advance together in :func:`_run_open`.
-_BATCH_ROWS = 512
+_BATCH_ROWS = 128
 #: From this many scenarios on, :func:`_run_open` advances the whole batch one step at a
 #: time (one small matrix product per step); below, each scenario in blocks of steps
 #: (:func:`_propagate`), which costs more arithmetic but fewer Python steps.
@@ -983,10 +983,10 @@ _STEPWISE_FROM = 16
 
 
 def _open_bytes_per_step(n: int, nz: int) -> int:
-    """Working bytes of one scenario-step in :func:`_run_open`: pilot, demand, actuator
-    input, its unclipped copy (rate limits) and two state rows (8 bytes each), the masks
-    and their edges (1 byte each)."""
-    return 8 * (4 * n + 2 * nz) + 8 * n
+    """Working bytes of one scenario-step in :func:`_run_open`: the demand, the actuator
+    input, its unclipped copy (rate limits), the state (8 bytes each) and up to three
+    temporaries of ``n`` floats; the masks, their edges and temporaries (1 byte each)."""
+    return 8 * (6 * n + nz) + 8 * n
 
 
 def _command_key(cmd: Command) -> tuple[Any, ...]:
@@ -1021,30 +1021,39 @@ def _run_open(model: Aircraft, plant: _Plant, cases: list[_Case], time: np.ndarr
     kidx = np.arange(N)[kept]
     nk = kidx.size
     every = None if kept == slice(None) else kidx
-    Kx, Kw = np.empty((S, nk, m)), np.empty((S, nk, n))
-    T = int(max(1, min(N, (SIM_CHUNK_BYTES // 4) // (S * _open_bytes_per_step(n, nz)))))
-    cmds: dict[tuple[Any, ...], tuple[Command, list[int]]] = {}
-    laws: dict[bytes, tuple[np.ndarray | None, list[int]]] = {}
+    # the kept histories, one array per scenario (no shared base keeps them all alive)
+    Kx = [np.empty((nk, m)) for _ in range(S)]
+    Kw = [np.empty((nk, n)) for _ in range(S)]
+    T = int(max(1, min(N, SIM_CHUNK_BYTES // (S * _open_bytes_per_step(n, nz)))))
+    # scenarios with the same command and H (in order of first appearance) side by side:
+    # they share the demand history, computed once per block
     eye = np.eye(n)
-    for s, c in enumerate(cases):
-        cmds.setdefault(_command_key(c.command), (c.command, []))[1].append(s)  # type: ignore
-        Hc = eye if c.H is None else c.H
-        laws.setdefault(Hc.tobytes(), (None if np.array_equal(Hc, eye) else Hc, []))[1].append(s)
-    groups_c = [(cmd, idx[0] if len(idx) == 1 else idx) for cmd, idx in cmds.values()]
+    keys_c: dict[tuple[Any, ...], int] = {}
+    keys_h: dict[bytes, int] = {}
+    cid = np.array([keys_c.setdefault(_command_key(c.command), len(keys_c))  # type: ignore
+                    for c in cases])
+    hid = np.array([keys_h.setdefault((eye if c.H is None else c.H).tobytes(), len(keys_h))
+                    for c in cases])
+    perm = np.lexsort((hid, cid))
+    cases, cid, hid = [cases[i] for i in perm], cid[perm], hid[perm]
+    cuts = [0, *(np.flatnonzero((np.diff(cid) != 0) | (np.diff(hid) != 0)) + 1).tolist(), S]
+    runs_ = []                                      # (command id, command, Hᵀ or None, a, b)
+    for r0, r1 in itertools.pairwise(cuts):
+        Hc = cases[r0].H
+        HT = None if Hc is None or np.array_equal(Hc, eye) else np.ascontiguousarray(Hc.T)
+        runs_.append((int(cid[r0]), cases[r0].command, HT, r0, r1))
     # the kept pilot history of each distinct command, shared (read-only) by its scenarios,
     # and the demand of a scenario with H = I is that history too: no copy of either
-    Kc = [np.empty((nk, n)) for _ in groups_c]
-    own = np.array([c.H is not None and not np.array_equal(c.H, eye) for c in cases])
-    d_of = np.cumsum(own) - 1                     # row of a scenario's own demand in Kd
-    Kd = np.empty((int(own.sum()), nk, n))
-    own_rows: Any = slice(None) if own.all() else np.flatnonzero(own)
-    groups_h = [(None if Hc is None else np.ascontiguousarray(Hc.T), idx)
-                for Hc, idx in laws.values()]
+    Kc = {int(i): np.empty((nk, n)) for i in np.unique(cid)}
+    own = np.zeros(S, bool)
+    for _, _, HT, r0, r1 in runs_:
+        own[r0:r1] = HT is not None
+    Kd = [np.empty((nk, n)) if own[s] else None for s in range(S)]
     z = np.zeros((S, nz))
     z[:, :m] = np.stack([c.x0 for c in cases])
     PhiT, GamT = np.ascontiguousarray(plant.Phi.T), np.ascontiguousarray(plant.Gam.T)
     stepwise = S >= _STEPWISE_FROM
-    Pb, Db, Wb = (np.empty((T, S, n)) for _ in range(3))
+    Db, Wb = np.empty((T, S, n)), np.empty((T, S, n))
     Zb = np.empty((T, S, nz))
     lo_t, hi_t = np.tile(lo, S), np.tile(hi, S)
     if step_room is not None:
@@ -1062,26 +1071,22 @@ def _run_open(model: Aircraft, plant: _Plant, cases: list[_Case], time: np.ndarr
     surfaces = model.surfaces
     for t0 in range(0, N, T):
         Tb = min(T, N - t0)
-        P, D, W, Z = Pb[:Tb], Db[:Tb], Wb[:Tb], Zb[:Tb]
+        D, W, Z = Db[:Tb], Wb[:Tb], Zb[:Tb]
         tb = time[t0:t0 + Tb]
         i0, i1 = np.searchsorted(kidx, (t0, t0 + Tb))
         rows: Any = slice(None) if every is None else kidx[i0:i1] - t0
-        for (cmd, idx), kc in zip(groups_c, Kc, strict=True):
-            ev = cmd.evaluate(tb, surfaces)  # type: ignore[union-attr]
-            P[:, idx] = ev[:, None] if isinstance(idx, list) else ev
-            if i1 > i0:
-                kc[i0:i1] = ev[rows]
-        for HT, idx in groups_h:
-            if len(idx) == S:
-                src = P.reshape(Tb * S, n)
-                if HT is None:
-                    D[:] = P
-                else:
-                    mm(src, HT, out=D.reshape(Tb * S, n))
-            elif HT is None:
-                D[:, idx] = P[:, idx]
+        evs: dict[int, np.ndarray] = {}
+        for ci, cmd, HT, r0, r1 in runs_:
+            ev = evs.get(ci)
+            if ev is None:
+                ev = evs[ci] = cmd.evaluate(tb, surfaces)  # type: ignore[union-attr]
+                if i1 > i0:
+                    Kc[ci][i0:i1] = ev[rows]
+            dem = ev if HT is None else ev @ HT
+            if r1 - r0 == 1:
+                D[:, r0] = dem
             else:
-                D[:, idx] = (P[:, idx].reshape(-1, n) @ HT).reshape(Tb, len(idx), n)
+                D[:, r0:r1] = dem[:, None]
         W2, D2 = W.reshape(Tb, S * n), D.reshape(Tb, S * n)
         mx(D2, lo_t, out=W2)                    # = np.clip(demand, lo, hi), faster
         mn(W2, hi_t, out=W2)
@@ -1115,23 +1120,25 @@ def _run_open(model: Aircraft, plant: _Plant, cases: list[_Case], time: np.ndarr
             z += W[Tb - 1] @ GamT
         tally.add(D, hit)
         if i1 > i0:
-            Kx[:, i0:i1] = Z[rows, :, :m].transpose(1, 0, 2)
-            if Kd.shape[0]:
-                Kd[:, i0:i1] = D[rows][:, own_rows].transpose(1, 0, 2)
-            Kw[:, i0:i1] = W[rows].transpose(1, 0, 2)
+            Zk, Dk, Wk = (Z, D, W) if every is None else (Z[rows], D[rows], W[rows])
             if nl:
-                Kw[:, i0:i1, li] = Z[rows, :, m:].transpose(1, 0, 2)
+                Wk[:, :, li] = Zk[:, :, m:]     # lagged surfaces: the actuator state
+            for s in range(S):
+                Kx[s][i0:i1] = Zk[:, s, :m]
+                Kw[s][i0:i1] = Wk[:, s]
+                kd = Kd[s]
+                if kd is not None:
+                    kd[i0:i1] = Dk[:, s]
     uses = tally.uses(time, surfaces, dt)  # type: ignore[arg-type]
     fb = np.zeros((nk, n))
     tk = time[kept]
-    pil = [Kc[j] for j, (_, idx) in enumerate(groups_c)
-           for _ in (idx if isinstance(idx, list) else [idx])]
-    order = [s for _, idx in groups_c for s in (idx if isinstance(idx, list) else [idx])]
-    pilot_of = dict(zip(order, pil, strict=True))
-    return [_finish(model, c, {"x": Kx[s], "pilot": pilot_of[s], "fb": fb,
-                               "demand": Kd[d_of[s]] if own[s] else pilot_of[s],
-                               "defl": Kw[s]}, tk, dt, slice(None), uses[s])
-            for s, c in enumerate(cases)]
+    out: list[SimulationResult] = [None] * S  # type: ignore[list-item]
+    for s, c in enumerate(cases):
+        pil = Kc[int(cid[s])]
+        out[perm[s]] = _finish(model, c, {"x": Kx[s], "pilot": pil, "fb": fb,
+                                          "demand": pil if Kd[s] is None else Kd[s],
+                                          "defl": Kw[s]}, tk, dt, slice(None), uses[s])
+    return out
 
 
 def _allocate(case: _Case, u: np.ndarray, n: int) -> np.ndarray:
