@@ -23,6 +23,8 @@ try:
 except ImportError:
     import _harness as H
 
+import dataclasses  # noqa: E402
+
 import control  # noqa: E402
 import numpy as np  # noqa: E402
 
@@ -38,12 +40,20 @@ LAWS = ["none", "pinv", "selected"]
 
 
 def scenario_list(count: int) -> list[Scenario]:
+    """``count`` distinct scenarios: the 100 of failures × laws × commands (and 4 healthy
+    ones), repeated with every command amplitude scaled by 1 + 0.01·(repeat number), so
+    that no two scenarios share a command (nothing is computed once for several)."""
     runs = [Scenario(c, label=f"healthy {c}") for c in COMMANDS[:4]]
     runs += [Scenario(c, failed=f, law=law) for f in FAILURES for law in LAWS
              for c in COMMANDS]
-    out = (runs * (count // len(runs) + 1))[:count]
-    return [Scenario(s.command, failed=s.failed, law=s.law, label=f"{i}: {s.label}")
-            for i, s in enumerate(out)]
+    out = []
+    for i in range(count):
+        s = runs[i % len(runs)]
+        scale = 1.0 + 0.01 * (i // len(runs))
+        cmd = aeroftc.Command(tuple(dataclasses.replace(g, amplitude_deg=g.amplitude_deg * scale)
+                                    for g in aeroftc.parse_command(s.command).signals))
+        out.append(Scenario(cmd, failed=s.failed, law=s.law, label=f"{i}: {s.label}"))
+    return out
 
 
 def separate(ac: Aircraft, runs: list[Scenario], t_final: float) -> None:

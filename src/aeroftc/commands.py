@@ -336,6 +336,72 @@ class Command:
         return out
 
 
+class _CommandBatch:
+    """Several commands sampled at once: :meth:`evaluate` gives ``(len(t), S, n)`` with
+    ``out[:, s] == commands[s].evaluate(t, surfaces)`` — the same formulas as
+    :meth:`Signal.__call__`, elementwise, and each command's signals added in the same
+    order, but one array operation per kind of signal for all commands (the simulation
+    of many scenarios samples its commands block by block in time)."""
+
+    def __init__(self, commands: Sequence[Command], surfaces: Sequence[str]) -> None:
+        names = list(surfaces)
+        self.S, self.n = len(commands), len(names)
+        # slot r holds the r-th signal of every command: within a slot each command
+        # appears at most once, so its columns are distinct and may be added at once
+        slots: list[dict[str, list[tuple[int, Signal]]]] = []
+        for s, cmd in enumerate(commands):
+            for r, sig in enumerate(cmd.signals):
+                if sig.channel not in names:
+                    raise SimulationError(f"command on unknown channel {sig.channel!r}; known "
+                                          f"channels (surfaces): {', '.join(names)}")
+                if r == len(slots):
+                    slots.append({})
+                slots[r].setdefault(sig.kind, []).append((s * self.n + names.index(sig.channel),
+                                                          sig))
+        self.plan = []
+        for slot in slots:
+            for kind, items in slot.items():
+                sigs = [g for _, g in items]
+                cols = np.array([c for c, _ in items])
+                par = {"a": np.array([g.amplitude_deg for g in sigs]),
+                       "t0": np.array([g.start_s for g in sigs]),
+                       "d": np.array([math.inf if g.duration_s is None else g.duration_s
+                                      for g in sigs]),
+                       "f": np.array([g.frequency_hz or 0.0 for g in sigs])}
+                par["tol"] = 1e-9 * np.maximum(1.0, np.abs(par["t0"]))
+                self.plan.append((kind, cols, par, sigs))
+
+    def evaluate(self, t: np.ndarray, out: np.ndarray | None = None) -> np.ndarray:
+        t = np.atleast_1d(np.asarray(t, dtype=float))
+        if out is None:
+            out = np.zeros((t.size, self.S, self.n))
+        else:
+            out.fill(0.0)
+        flat = out.reshape(t.size, self.S * self.n)
+        for kind, cols, p, sigs in self.plan:
+            if kind == "table":
+                v = np.column_stack([g(t) for g in sigs])
+            else:
+                tau = t[:, None] - p["t0"]
+                on = tau >= -p["tol"]
+                a, d, tol = p["a"], p["d"], p["tol"]
+                if kind == "step":
+                    v = np.where(on, a, 0.0)
+                elif kind == "pulse":
+                    v = np.where(on & (tau < d - tol), a, 0.0)
+                elif kind == "doublet":
+                    first = on & (tau < d - tol)
+                    second = (tau >= d - tol) & (tau < 2 * d - tol)
+                    v = np.where(first, a, np.where(second, -a, 0.0))
+                elif kind == "ramp":
+                    v = np.where(on, a * np.clip(tau / d, 0.0, 1.0), 0.0)
+                else:                                                   # sine
+                    v = np.where(on & (tau < d - tol), a * np.sin(2 * np.pi * p["f"] * tau),
+                                 0.0)
+            flat[:, cols] += v
+        return out
+
+
 def parse_command(spec: str | Command | Signal | Iterable[str] | None,
                   *, base_dir: str | os.PathLike[str] | None = None) -> Command:
     """A :class:`Command` from a SPEC string (syntax in ``SPEC_HELP``), or pass one through.

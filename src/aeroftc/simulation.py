@@ -67,7 +67,7 @@ from ._validation import (
 
 # the command language lives in aeroftc.commands; re-exported so that
 # ``aeroftc.simulation.Command`` (and SPEC_HELP, Signal, parse_command) keep working
-from .commands import SPEC_HELP, Command, Signal, parse_command  # noqa: F401
+from .commands import SPEC_HELP, Command, Signal, _CommandBatch, parse_command  # noqa: F401
 from .controller import Controller
 from .errors import SimulationError, type_error
 from .failures import Failure, parse_failures
@@ -1024,9 +1024,9 @@ def _run_open(model: Aircraft, plant: _Plant, cases: list[_Case], time: np.ndarr
     # the kept histories, one array per scenario (no shared base keeps them all alive)
     Kx = [np.empty((nk, m)) for _ in range(S)]
     Kw = [np.empty((nk, n)) for _ in range(S)]
-    T = int(max(1, min(N, SIM_CHUNK_BYTES // (S * _open_bytes_per_step(n, nz)))))
-    # scenarios with the same command and H (in order of first appearance) side by side:
-    # they share the demand history, computed once per block
+    T = int(max(1, min(N, (SIM_CHUNK_BYTES // 4) // (S * _open_bytes_per_step(n, nz)))))
+    # scenarios with the same H side by side (then by command): one product per run of
+    # equal H per block; each distinct command is sampled once (all at once, per block)
     eye = np.eye(n)
     keys_c: dict[tuple[Any, ...], int] = {}
     keys_h: dict[bytes, int] = {}
@@ -1034,21 +1034,28 @@ def _run_open(model: Aircraft, plant: _Plant, cases: list[_Case], time: np.ndarr
                     for c in cases])
     hid = np.array([keys_h.setdefault((eye if c.H is None else c.H).tobytes(), len(keys_h))
                     for c in cases])
-    perm = np.lexsort((hid, cid))
+    perm = np.lexsort((cid, hid))
     cases, cid, hid = [cases[i] for i in perm], cid[perm], hid[perm]
-    cuts = [0, *(np.flatnonzero((np.diff(cid) != 0) | (np.diff(hid) != 0)) + 1).tolist(), S]
-    runs_ = []                                      # (command id, command, Hᵀ or None, a, b)
+    first = {int(u): s for s, u in reversed(list(enumerate(cid.tolist())))}
+    distinct = _CommandBatch([cases[first[u]].command for u in range(len(keys_c))],  # type: ignore
+                             model.surfaces)  # type: ignore[arg-type]
+    U = len(keys_c)
+    cuts = [0, *(np.flatnonzero(np.diff(hid) != 0) + 1).tolist(), S]
+    hruns = []                                      # (Hᵀ or None, a, b, command ids)
     for r0, r1 in itertools.pairwise(cuts):
         Hc = cases[r0].H
         HT = None if Hc is None or np.array_equal(Hc, eye) else np.ascontiguousarray(Hc.T)
-        runs_.append((int(cid[r0]), cases[r0].command, HT, r0, r1))
+        ids = cid[r0:r1]
+        hruns.append((HT, r0, r1, slice(int(ids[0]), int(ids[0]) + len(ids))
+                      if np.array_equal(ids, np.arange(ids[0], ids[0] + len(ids))) else ids))
     # the kept pilot history of each distinct command, shared (read-only) by its scenarios,
     # and the demand of a scenario with H = I is that history too: no copy of either
-    Kc = {int(i): np.empty((nk, n)) for i in np.unique(cid)}
+    Kc = [np.empty((nk, n)) for _ in range(U)]
     own = np.zeros(S, bool)
-    for _, _, HT, r0, r1 in runs_:
+    for HT, r0, r1, _ in hruns:
         own[r0:r1] = HT is not None
     Kd = [np.empty((nk, n)) if own[s] else None for s in range(S)]
+    Pb = np.empty((T, U, n))
     z = np.zeros((S, nz))
     z[:, :m] = np.stack([c.x0 for c in cases])
     PhiT, GamT = np.ascontiguousarray(plant.Phi.T), np.ascontiguousarray(plant.Gam.T)
@@ -1075,18 +1082,20 @@ def _run_open(model: Aircraft, plant: _Plant, cases: list[_Case], time: np.ndarr
         tb = time[t0:t0 + Tb]
         i0, i1 = np.searchsorted(kidx, (t0, t0 + Tb))
         rows: Any = slice(None) if every is None else kidx[i0:i1] - t0
-        evs: dict[int, np.ndarray] = {}
-        for ci, cmd, HT, r0, r1 in runs_:
-            ev = evs.get(ci)
-            if ev is None:
-                ev = evs[ci] = cmd.evaluate(tb, surfaces)  # type: ignore[union-attr]
-                if i1 > i0:
-                    Kc[ci][i0:i1] = ev[rows]
-            dem = ev if HT is None else ev @ HT
-            if r1 - r0 == 1:
-                D[:, r0] = dem
+        Pu = distinct.evaluate(tb, out=Pb[:Tb])
+        if i1 > i0:
+            Pk = Pu if every is None else Pu[rows]
+            for u in range(U):
+                Kc[u][i0:i1] = Pk[:, u]
+        for HT, r0, r1, ids in hruns:
+            src_ = Pu[:, ids]
+            if HT is None:
+                D[:, r0:r1] = src_
             else:
-                D[:, r0:r1] = dem[:, None]
+                k = r1 - r0
+                D[:, r0:r1] = (src_.reshape(Tb * k, n) @ HT).reshape(Tb, k, n) \
+                    if src_.flags.c_contiguous else \
+                    (np.ascontiguousarray(src_).reshape(Tb * k, n) @ HT).reshape(Tb, k, n)
         W2, D2 = W.reshape(Tb, S * n), D.reshape(Tb, S * n)
         mx(D2, lo_t, out=W2)                    # = np.clip(demand, lo, hi), faster
         mn(W2, hi_t, out=W2)
