@@ -201,8 +201,15 @@ def test_batch_equals_separate_simulate_calls(model: str,
     batch = aeroftc.simulate_many(ac, runs, t_final=tf)
     assert sum(r.controller is None and r.allocator is None for r in runs) >= sim._STEPWISE_FROM
     assert any(not r.within_limits for r in alone)
-    monkeypatch.setattr(sim, "SIM_CHUNK_BYTES", 4 * 8 * sim._open_bytes_per_step(8, 16) * 37)
-    blocks = aeroftc.simulate_many(ac, runs, t_final=tf)    # time blocks of a few steps
+    # time blocks of 7 steps for the largest group of open-loop runs (more for smaller ones)
+    nz = 8 + int(np.count_nonzero(ac.time_constants_s)) if ac.time_constants_s is not None else 8
+    groups: dict[str, int] = {}
+    for r in runs:
+        if r.controller is None and r.allocator is None:
+            groups[str(r.failed)] = groups.get(str(r.failed), 0) + 1
+    monkeypatch.setattr(sim, "SIM_CHUNK_BYTES",
+                        8 * max(groups.values()) * sim._open_bytes_per_step(8, nz) * 7)
+    blocks = aeroftc.simulate_many(ac, runs, t_final=tf)
     for a, b, c in zip(batch, blocks, alone, strict=True):
         _close(a, c)
         _close(b, c)

@@ -975,7 +975,7 @@ class _Tally:
 
 
 #: At most this many scenarios advance together in :func:`_run_open`.
-_BATCH_ROWS = 128
+_BATCH_ROWS = 256
 #: From this many scenarios on, :func:`_run_open` advances the whole batch one step at a
 #: time (one small matrix product per step); below, each scenario in blocks of steps
 #: (:func:`_propagate`), which costs more arithmetic but fewer Python steps.
@@ -1001,7 +1001,8 @@ def _run_open(model: Aircraft, plant: _Plant, cases: list[_Case], time: np.ndarr
     """Simulate open-loop scenarios (no controller, no allocator) sharing one
     discretisation: the batch advances together in time-major blocks of bounded memory.
 
-    A block of ``T`` steps holds at most a quarter of :data:`SIM_CHUNK_BYTES`.  Per block:
+    A block of ``T`` steps holds at most an eighth of :data:`SIM_CHUNK_BYTES` (a small
+    block stays in cache).  Per block:
     the pilot commands (each distinct command evaluated once),
     the demands ``H u`` (one product per distinct ``H``), the clipping and rate
     limiting, the state ``z_{k+1} = Φ z_k + Γ w_k`` for every scenario at once, the
@@ -1024,7 +1025,7 @@ def _run_open(model: Aircraft, plant: _Plant, cases: list[_Case], time: np.ndarr
     # the kept histories, one array per scenario (no shared base keeps them all alive)
     Kx = [np.empty((nk, m)) for _ in range(S)]
     Kw = [np.empty((nk, n)) for _ in range(S)]
-    T = int(max(1, min(N, (SIM_CHUNK_BYTES // 4) // (S * _open_bytes_per_step(n, nz)))))
+    T = int(max(1, min(N, (SIM_CHUNK_BYTES // 8) // (S * _open_bytes_per_step(n, nz)))))
     # scenarios with the same H side by side (then by command): one product per run of
     # equal H per block; each distinct command is sampled once (all at once, per block)
     eye = np.eye(n)
