@@ -8,9 +8,10 @@ Cases (paper 1's airliner: 8 states, 8 surfaces; 60 s at 100 Hz = 6001 samples):
 2. The same with first-order actuators (τ = 0.05 s) and 40 °/s rate limits on every
    surface (16-state augmented linear part).
 3. One closed-loop run (a pitch damper through H and the limits).
-4. Scaling in the number of scenarios (failures × laws × commands): ``simulate_many``
-   against the same scenarios as separate ``simulate`` calls, with all time histories
-   kept, and with ``keep="summary"`` (limit use and final state only).
+4. Scaling in the number of scenarios (failures × laws × commands, all distinct):
+   ``simulate_many`` against the same scenarios as separate ``simulate`` calls that keep
+   the same things — all time histories, every 10th sample (``every=10``), or the limit
+   use and the final state (``keep="summary"``) — measured back to back.
 5. Scaling in the run length (100 scenarios, ``keep="summary"``): memory stays bounded.
 
 Run: ``python benchmarks/bench_simulation.py`` (or ``python -m benchmarks --only simulation``).
@@ -56,9 +57,23 @@ def scenario_list(count: int) -> list[Scenario]:
     return out
 
 
-def separate(ac: Aircraft, runs: list[Scenario], t_final: float) -> None:
+def separate(ac: Aircraft, runs: list[Scenario], t_final: float, keep: str = "all",
+             every: int = 1) -> list[object]:
+    """The same scenarios as separate ``simulate`` calls, keeping what ``simulate_many``
+    keeps: every result, every ``every``-th sample of each history (copies), or the
+    limit use and the final state (``keep="summary"``)."""
+    out: list[object] = []
     for sc in runs:
-        aeroftc.simulate(ac, sc.command, failed=sc.failed, H=sc.law, t_final=t_final)
+        r = aeroftc.simulate(ac, sc.command, failed=sc.failed, H=sc.law, t_final=t_final)
+        if keep == "summary":
+            out.append((r.limit_use, r.states[-1].copy()))
+        elif every > 1:
+            out.append((r.limit_use, *(a[::every].copy() for a in (
+                r.time, r.states, r.outputs, r.pilot_deg, r.feedback_deg, r.demand_deg,
+                r.deflection_deg))))
+        else:
+            out.append(r)
+    return out
 
 
 def main() -> None:
@@ -101,24 +116,30 @@ def main() -> None:
              baseline_name="control.forced_response (no limits)")
 
     counts = [10, 100] if H.QUICK else [10, 100, 1000]
-    t_all, t_sum, t_sep, m_all, m_sum = [], [], [], [], []
+    variants = {"all samples kept": {}, "every=10": {"every": 10},
+                "keep='summary'": {"keep": "summary"}}
+    times: dict[str, list[H.Stats]] = {v: [] for v in variants}
+    base: dict[str, list[H.Stats]] = {v: [] for v in variants}
+    mems: dict[str, list[int]] = {v: [] for v in variants}
     for c in counts:
         runs = scenario_list(c)
-        r = 1 if c >= 1000 else rep
-        t_all.append(H.measure(lambda runs=runs: aeroftc.simulate_many(ac, runs, t_final=60.0),
-                               repeat=r, warmup=c < 1000))
-        t_sum.append(H.measure(lambda runs=runs: aeroftc.simulate_many(ac, runs, t_final=60.0,
-                                                             keep="summary"), repeat=r,
-                               warmup=c < 1000))
-        t_sep.append(H.measure(lambda runs=runs: separate(ac, runs, 60.0), repeat=r,
-                               warmup=c < 1000))
-        m_all.append(H.peak_memory(lambda runs=runs: aeroftc.simulate_many(ac, runs, t_final=60.0)))
-        m_sum.append(H.peak_memory(lambda runs=runs: aeroftc.simulate_many(ac, runs, t_final=60.0,
-                                                                 keep="summary")))
-    H.scaling("simulate_many (all samples kept)", "scenarios", counts, t_all, m_all,
-              baseline=t_sep, baseline_name="separate simulate calls", note="60 s at 100 Hz")
-    H.scaling("simulate_many (keep='summary')", "scenarios", counts, t_sum, m_sum,
-              baseline=t_sep, baseline_name="separate simulate calls", note="60 s at 100 Hz")
+        r = 3 if c >= 1000 else rep
+        for v, kw in variants.items():
+            # ours and the separate calls back to back, each keeping the same things
+            times[v].append(H.measure(lambda runs=runs, kw=kw: aeroftc.simulate_many(
+                ac, runs, t_final=60.0, **kw), repeat=r, warmup=c < 1000))
+            base[v].append(H.measure(lambda runs=runs, kw=kw: separate(ac, runs, 60.0, **kw),
+                                     repeat=r, warmup=c < 1000))
+            mems[v].append(H.peak_memory(lambda runs=runs, kw=kw: aeroftc.simulate_many(
+                ac, runs, t_final=60.0, **kw)))
+            if c == counts[-1]:
+                H.record("simulation", f"{c} scenarios x 60 s, {v}", times[v][-1], base[v][-1],
+                         baseline_name=f"{c} separate simulate calls (same kept)",
+                         memory=mems[v][-1])
+    for v in variants:
+        H.scaling(f"simulate_many ({v})", "scenarios", counts, times[v], mems[v],
+                  baseline=base[v], baseline_name="separate simulate calls",
+                  note="60 s at 100 Hz; the separate calls keep the same samples")
 
     lengths = [60.0, 300.0] if H.QUICK else [60.0, 300.0, 600.0]
     runs = scenario_list(20 if H.QUICK else 100)

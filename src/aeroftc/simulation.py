@@ -1070,7 +1070,10 @@ def _run_open(model: Aircraft, plant: _Plant, cases: list[_Case], time: np.ndarr
         a = np.zeros(n)
         a[lag] = plant.decay
         b = 1.0 - a
-        ref = np.zeros((S, n))       # last held input (ideal) or the lag state (exact)
+        # operands of one shape (no broadcasting in the per-step loop); one run: vectors
+        rows_ = () if S == 1 else (S, 1)
+        a, b, room = (np.tile(v, rows_) for v in (a, b, step_room))
+        ref = np.zeros_like(a)       # last held input (ideal) or the lag state (exact)
         t1, t2 = np.empty_like(ref), np.empty_like(ref)
     tally = _Tally(S, n, N, lo, hi)
     tmp = np.empty((S, nz))
@@ -1105,11 +1108,12 @@ def _run_open(model: Aircraft, plant: _Plant, cases: list[_Case], time: np.ndarr
             # the actuators do not depend on x: their own recursion first
             pos = posb[:Tb]
             pos[:] = W
+            Wv, Pv = (W[:, 0], pos[:, 0]) if S == 1 else (W, pos)
             for k in range(Tb):                 # in place: no allocation per step
-                wk = W[k]
-                sub(ref, step_room, out=t1)
-                add(ref, step_room, out=t2)
-                mx(pos[k], t1, out=wk)
+                wk = Wv[k]
+                sub(ref, room, out=t1)
+                add(ref, room, out=t2)
+                mx(Pv[k], t1, out=wk)
                 mn(wk, t2, out=wk)
                 mul(a, ref, out=ref)
                 mul(b, wk, out=t1)
