@@ -1057,6 +1057,29 @@ def _run_open(model: Aircraft, plant: _Plant, cases: list[_Case], time: np.ndarr
         own[r0:r1] = HT is not None
     Kd = [np.empty((nk, n)) if own[s] else None for s in range(S)]
     Pb = np.empty((T, U, n))
+    # the kept samples gather time-major in a stage (a quarter of the budget, at least a
+    # block) and go to the per-scenario arrays when it is full: few copies per scenario
+    any_own = bool(own.any())
+    cap = int(max(T, min(nk, (SIM_CHUNK_BYTES // 4) //
+                         (8 * (S * (m + (2 if any_own else 1) * n) + U * n)))))
+    Sx, Sw = np.empty((cap, S, m)), np.empty((cap, S, n))
+    Sd = np.empty((cap, S, n)) if any_own else None
+    Sp = np.empty((cap, U, n))
+    staged, done = 0, 0                           # rows in the stage; kept rows written
+
+    def flush() -> None:
+        nonlocal staged, done
+        g = slice(done, done + staged)
+        for s in range(S):
+            Kx[s][g] = Sx[:staged, s]
+            Kw[s][g] = Sw[:staged, s]
+            kd = Kd[s]
+            if kd is not None:
+                kd[g] = Sd[:staged, s]  # type: ignore[index]
+        for u in range(U):
+            Kc[u][g] = Sp[:staged, u]
+        done += staged
+        staged = 0
     z = np.zeros((S, nz))
     z[:, :m] = np.stack([c.x0 for c in cases])
     PhiT, GamT = np.ascontiguousarray(plant.Phi.T), np.ascontiguousarray(plant.Gam.T)
@@ -1087,10 +1110,6 @@ def _run_open(model: Aircraft, plant: _Plant, cases: list[_Case], time: np.ndarr
         i0, i1 = np.searchsorted(kidx, (t0, t0 + Tb))
         rows: Any = slice(None) if every is None else kidx[i0:i1] - t0
         Pu = distinct.evaluate(tb, out=Pb[:Tb])
-        if i1 > i0:
-            Pk = Pu if every is None else Pu[rows]
-            for u in range(U):
-                Kc[u][i0:i1] = Pk[:, u]
         for HT, r0, r1, ids in hruns:
             src_ = Pu[:, ids]
             if HT is None:
@@ -1133,16 +1152,20 @@ def _run_open(model: Aircraft, plant: _Plant, cases: list[_Case], time: np.ndarr
             z = Z[Tb - 1] @ PhiT
             z += W[Tb - 1] @ GamT
         tally.add(D, hit)
-        if i1 > i0:
-            Zk, Dk, Wk = (Z, D, W) if every is None else (Z[rows], D[rows], W[rows])
+        kr = int(i1 - i0)
+        if kr:
+            if staged + kr > cap:
+                flush()
+            f = slice(staged, staged + kr)
+            Sx[f] = Z[rows, :, :m]
+            Sw[f] = W[rows]
             if nl:
-                Wk[:, :, li] = Zk[:, :, m:]     # lagged surfaces: the actuator state
-            for s in range(S):
-                Kx[s][i0:i1] = Zk[:, s, :m]
-                Kw[s][i0:i1] = Wk[:, s]
-                kd = Kd[s]
-                if kd is not None:
-                    kd[i0:i1] = Dk[:, s]
+                Sw[f, :, li] = Z[rows, :, m:]   # lagged surfaces: the actuator state
+            if Sd is not None:
+                Sd[f] = D[rows]
+            Sp[f] = Pu[rows]
+            staged += kr
+    flush()
     uses = tally.uses(time, surfaces, dt)  # type: ignore[arg-type]
     fb = np.zeros((nk, n))
     tk = time[kept]
