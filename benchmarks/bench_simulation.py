@@ -25,6 +25,7 @@ except ImportError:
     import _harness as H
 
 import dataclasses  # noqa: E402
+import time  # noqa: E402
 
 import control  # noqa: E402
 import numpy as np  # noqa: E402
@@ -136,6 +137,15 @@ def main() -> None:
                 H.record("simulation", f"{c} scenarios x 60 s, {v}", times[v][-1], base[v][-1],
                          baseline_name=f"{c} separate simulate calls (same kept)",
                          memory=mems[v][-1])
+                # the same pair in CPU time (user + system), which a loaded machine inflates
+                # less than wall time; back to back again
+                cpu = H.measure(lambda runs=runs, kw=kw: aeroftc.simulate_many(
+                    ac, runs, t_final=60.0, **kw), repeat=r, warmup=False,
+                    clock=time.process_time)
+                cpu_sep = H.measure(lambda runs=runs, kw=kw: separate(ac, runs, 60.0, **kw),
+                                    repeat=r, warmup=False, clock=time.process_time)
+                H.record("simulation", f"{c} scenarios x 60 s, {v}, CPU time", cpu, cpu_sep,
+                         baseline_name=f"{c} separate simulate calls (same kept)")
     for v in variants:
         H.scaling(f"simulate_many ({v})", "scenarios", counts, times[v], mems[v],
                   baseline=base[v], baseline_name="separate simulate calls",
