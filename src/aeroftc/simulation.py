@@ -983,10 +983,10 @@ _STEPWISE_FROM = 16
 
 
 def _open_bytes_per_step(n: int, nz: int) -> int:
-    """Working bytes of one scenario-step in :func:`_run_open`: the demand, the actuator
-    input, its unclipped copy (rate limits), the state (8 bytes each) and up to three
-    temporaries of ``n`` floats; the masks, their edges and temporaries (1 byte each)."""
-    return 8 * (6 * n + nz) + 8 * n
+    """Working bytes of one scenario-step in :func:`_run_open`: the pilot, the demand, the
+    actuator input, its unclipped copy (rate limits), the state (8 bytes each) and up to
+    four temporaries of ``n`` floats; the masks, their edges and temporaries (1 byte each)."""
+    return 8 * (8 * n + nz) + 8 * n
 
 
 def _command_key(cmd: Command) -> tuple[Any, ...]:
