@@ -1396,7 +1396,10 @@ def simulate_many(
     """Simulate several scenarios at once (batched over scenarios, one time loop).
 
     Scenarios that share a failure (hence ``B_f``) share one ZOH discretisation;
-    the batch runs every group's scenarios together in vectorised steps.
+    the batch runs every group's scenarios together in vectorised steps.  Open-loop
+    scenarios (no controller, no allocator) advance up to 256 at a time in blocks of time
+    steps (each distinct command sampled once, one product per step for the whole batch);
+    the results equal separate :func:`simulate` calls to rounding (1e-12 relative, tested).
 
     Parameters
     ----------
