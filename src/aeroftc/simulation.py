@@ -1042,7 +1042,7 @@ def _run_open(model: Aircraft, plant: _Plant, cases: list[_Case], time: np.ndarr
                              model.surfaces)  # type: ignore[arg-type]
     U = len(keys_c)
     cuts = [0, *(np.flatnonzero(np.diff(hid) != 0) + 1).tolist(), S]
-    hruns = []                                      # (Hᵀ or None, a, b, command ids)
+    hruns: list[tuple[np.ndarray | None, int, int, Any]] = []  # (Hᵀ or None, a, b, ids)
     for r0, r1 in itertools.pairwise(cuts):
         Hc = cases[r0].H
         HT = None if Hc is None or np.array_equal(Hc, eye) else np.ascontiguousarray(Hc.T)
@@ -1171,9 +1171,9 @@ def _run_open(model: Aircraft, plant: _Plant, cases: list[_Case], time: np.ndarr
     tk = time[kept]
     out: list[SimulationResult] = [None] * S  # type: ignore[list-item]
     for s, c in enumerate(cases):
-        pil = Kc[int(cid[s])]
+        pil, kd = Kc[int(cid[s])], Kd[s]
         out[perm[s]] = _finish(model, c, {"x": Kx[s], "pilot": pil, "fb": fb,
-                                          "demand": pil if Kd[s] is None else Kd[s],
+                                          "demand": pil if kd is None else kd,
                                           "defl": Kw[s]}, tk, dt, slice(None), uses[s])
     return out
 
