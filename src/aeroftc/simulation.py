@@ -67,7 +67,7 @@ from ._validation import (
 
 # the command language lives in aeroftc.commands; re-exported so that
 # ``aeroftc.simulation.Command`` (and SPEC_HELP, Signal, parse_command) keep working
-from .commands import SPEC_HELP, Command, Signal, parse_command  # noqa: F401
+from .commands import SPEC_HELP, Command, Signal, _CommandBatch, parse_command  # noqa: F401
 from .controller import Controller
 from .errors import SimulationError, type_error
 from .failures import Failure, parse_failures
@@ -887,6 +887,308 @@ def _propagate(Phi: np.ndarray, Gam: np.ndarray, Z: np.ndarray, W: np.ndarray) -
         z = Z[:, b + ll]
 
 
+class _Tally:
+    """The limit bookkeeping of :class:`LimitUse` for S runs, fed block by block in time.
+
+    :meth:`add` takes time-major blocks ``demand`` (T, S, n) (and the rate flags) in order;
+    counts, extremes and the edges of the periods beyond a limit are carried from block
+    to block, so the numbers are those of the whole histories at once (comparisons,
+    counts, maxima: no rounding)."""
+
+    def __init__(self, S: int, n: int, N: int, lo: np.ndarray, hi: np.ndarray) -> None:
+        self.S, self.n, self.N, self.lo, self.hi = S, n, N, lo, hi
+        self.n_on = np.zeros((S, n), np.int64)       # samples beyond a limit (either side)
+        self.n_rate = np.zeros((S, n), np.int64)
+        self.dmax = np.full((S, n), -np.inf)
+        self.dmin = np.full((S, n), np.inf)
+        self.prev = {"upper": np.zeros((S, n), bool), "lower": np.zeros((S, n), bool)}
+        self.starts: dict[str, list[np.ndarray]] = {"upper": [], "lower": []}
+        self.ends: dict[str, list[np.ndarray]] = {"upper": [], "lower": []}
+        self.t0 = 0
+
+    def add(self, demand: np.ndarray, rate_hit: np.ndarray | None) -> None:
+        T = demand.shape[0]
+        t0, self.t0 = self.t0, self.t0 + T
+        # sample k holds over [t_k, t_k + dt); the last sample (t_final) closes the run
+        cnt = T if t0 + T < self.N else T - 1
+        over, under = _outside(demand, self.lo, self.hi)             # (T, S, n)
+        u8 = np.uint8
+        if cnt > 0:
+            on = over[:cnt] | under[:cnt] if under[:cnt].any() else over[:cnt]
+            self.n_on += np.add.reduce(on.view(u8), axis=0, dtype=np.int32)
+            if rate_hit is not None:
+                self.n_rate += np.add.reduce(rate_hit[:cnt].view(u8), axis=0, dtype=np.int32)
+        np.maximum(self.dmax, demand.max(axis=0), out=self.dmax)
+        np.minimum(self.dmin, demand.min(axis=0), out=self.dmin)
+        for side, mask in (("upper", over), ("lower", under)):
+            prev = self.prev[side]
+            if not (prev.any() or mask.any()):
+                continue
+            # the samples where the mask changes (a period starts where the mask is then
+            # True, ends where False); the changes are sparse: look for them in 8-byte words
+            size = mask.size
+            buf = np.zeros(-(-size // 8) * 8, np.uint8)
+            ch = buf[:size].view(bool).reshape(mask.shape)
+            np.not_equal(mask[0], prev, out=ch[0])
+            np.not_equal(mask[1:], mask[:-1], out=ch[1:])
+            words = np.flatnonzero(buf.view(np.uint64))
+            if words.size:
+                at = (words[:, None] * 8 + np.arange(8)).ravel()
+                at = at[buf[at] != 0]
+                k, s, j = np.unravel_index(at, mask.shape)
+                begins = mask.reshape(-1)[at]
+                for store, sel in ((self.starts, begins), (self.ends, ~begins)):
+                    if sel.any():
+                        store[side].append(np.stack([s[sel], j[sel], k[sel] + t0]))
+            self.prev[side] = mask[-1].copy()
+
+    def uses(self, time: np.ndarray, surfaces: Sequence[str], dt: float
+             ) -> list[tuple[LimitUse, ...]]:
+        lo, hi, S = self.lo, self.hi, self.S
+        dmax, dmin = self.dmax, self.dmin
+        lims = (lo, hi)
+        # needed / available travel on the side demanded (inf past a limit of 0, 0 if unlimited)
+        rh = limit_use(dmax, np.zeros_like(dmax), lims)[0]
+        rl = limit_use(np.zeros_like(dmin), dmin, lims)[0]
+        peak_ratio = np.maximum(rh, rl)
+        peak_demand = np.where(rh >= rl, dmax, dmin)
+        on_time = self.n_on * dt
+        rate_time = self.n_rate * dt
+        periods: dict[tuple[int, int], list[tuple[float, float, str]]] = {}
+        t_end = float(time[-1])
+        for side in ("upper", "lower"):
+            s_open, j_open = np.nonzero(self.prev[side])     # still beyond at t_final
+            ends = self.ends[side] + [np.stack([s_open, j_open, np.full(s_open.size, self.N)])]
+            if not self.starts[side]:
+                continue
+            a = np.concatenate(self.starts[side], axis=1)
+            b = np.concatenate(ends, axis=1)
+            a = a[:, np.lexsort(a[::-1])]                    # by run, surface, time
+            b = b[:, np.lexsort(b[::-1])]                    # periods alternate: pair them
+            for s, j, ka, kb in zip(a[0].tolist(), a[1].tolist(), a[2].tolist(),
+                                    b[2].tolist(), strict=True):
+                periods.setdefault((s, j), []).append(
+                    (float(time[ka]), float(min(time[kb - 1] + dt, t_end)), side))
+        out = []
+        for s in range(S):
+            row = []
+            for j, name in enumerate(surfaces):
+                intervals = sorted(periods.get((s, j), ()))
+                row.append(LimitUse(
+                    surface=name, lower_deg=float(lo[j]), upper_deg=float(hi[j]),
+                    time_on_limit_s=round(float(on_time[s, j]), 12),
+                    intervals=tuple(intervals),
+                    time_rate_limited_s=round(float(rate_time[s, j]), 12),
+                    peak_ratio=float(peak_ratio[s, j]), peak_demand_deg=float(peak_demand[s, j]),
+                    max_demand_deg=float(dmax[s, j]), min_demand_deg=float(dmin[s, j])))
+            out.append(tuple(row))
+        return out
+
+
+#: At most this many scenarios advance together in :func:`_run_open`.
+_BATCH_ROWS = 256
+#: From this many scenarios on, :func:`_run_open` advances the whole batch one step at a
+#: time (one small matrix product per step); below, each scenario in blocks of steps
+#: (:func:`_propagate`), which costs more arithmetic but fewer Python steps.
+_STEPWISE_FROM = 16
+
+
+def _open_bytes_per_step(n: int, nz: int) -> int:
+    """Working bytes of one scenario-step in :func:`_run_open`: the pilot, the demand, the
+    actuator input, its unclipped copy (rate limits), the state (8 bytes each) and up to
+    four temporaries of ``n`` floats; the masks, their edges and temporaries (1 byte each)."""
+    return 8 * (8 * n + nz) + 8 * n
+
+
+def _command_key(cmd: Command) -> tuple[Any, ...]:
+    """Equal keys: equal samples (tables by identity: their arrays are not hashed)."""
+    return tuple((s.channel, s.kind, s.amplitude_deg, s.start_s, s.duration_s,
+                  s.frequency_hz) if s.kind != "table" else ("table", id(s))
+                 for s in cmd.signals)
+
+
+def _run_open(model: Aircraft, plant: _Plant, cases: list[_Case], time: np.ndarray,
+              dt: float, kept: slice) -> list[SimulationResult]:
+    """Simulate open-loop scenarios (no controller, no allocator) sharing one
+    discretisation: the batch advances together in time-major blocks of bounded memory.
+
+    A block of ``T`` steps holds at most an eighth of :data:`SIM_CHUNK_BYTES` (a small
+    block stays in cache).  Per block:
+    the pilot commands (each distinct command evaluated once),
+    the demands ``H u`` (one product per distinct ``H``), the clipping and rate
+    limiting, the state ``z_{k+1} = Φ z_k + Γ w_k`` for every scenario at once, the
+    limit bookkeeping (:class:`_Tally`) and the copy of the samples kept."""
+    S, N = len(cases), time.size
+    n, m = model.n_surfaces, plant.m
+    lo, hi = (np.asarray(v, float) for v in model.limits_deg)
+    rate = None if model.rate_limits_deg_s is None else np.asarray(model.rate_limits_deg_s)
+    if rate is not None and not np.any(np.isfinite(rate)):
+        rate = None
+    tau = np.zeros(n) if model.time_constants_s is None else np.asarray(model.time_constants_s)
+    lag, nl = plant.lag, int(plant.lag.sum())
+    li = np.flatnonzero(lag)
+    step_room = None if rate is None else np.where(lag, np.where(lag, rate, 1.0) * tau,
+                                                   rate * dt)  # no inf * 0
+    nz = m + nl
+    kidx = np.arange(N)[kept]
+    nk = kidx.size
+    every = None if kept == slice(None) else kidx
+    # the kept histories, one array per scenario (no shared base keeps them all alive)
+    Kx = [np.empty((nk, m)) for _ in range(S)]
+    Kw = [np.empty((nk, n)) for _ in range(S)]
+    T = int(max(1, min(N, (SIM_CHUNK_BYTES // 8) // (S * _open_bytes_per_step(n, nz)))))
+    # scenarios with the same H side by side (then by command): one product per run of
+    # equal H per block; each distinct command is sampled once (all at once, per block)
+    eye = np.eye(n)
+    keys_c: dict[tuple[Any, ...], int] = {}
+    keys_h: dict[bytes, int] = {}
+    cid = np.array([keys_c.setdefault(_command_key(c.command), len(keys_c))  # type: ignore[arg-type]  # _resolve_case sets it
+                    for c in cases])
+    hid = np.array([keys_h.setdefault((eye if c.H is None else c.H).tobytes(), len(keys_h))
+                    for c in cases])
+    perm = np.lexsort((cid, hid))
+    cases, cid, hid = [cases[i] for i in perm], cid[perm], hid[perm]
+    first = {int(u): s for s, u in reversed(list(enumerate(cid.tolist())))}
+    distinct = _CommandBatch([cases[first[u]].command for u in range(len(keys_c))],
+                             model.surfaces)
+    U = len(keys_c)
+    cuts = [0, *(np.flatnonzero(np.diff(hid) != 0) + 1).tolist(), S]
+    hruns: list[tuple[np.ndarray | None, int, int, Any]] = []  # (Hᵀ or None, a, b, ids)
+    for r0, r1 in itertools.pairwise(cuts):
+        Hc = cases[r0].H
+        HT = None if Hc is None or np.array_equal(Hc, eye) else np.ascontiguousarray(Hc.T)
+        ids = cid[r0:r1]
+        hruns.append((HT, r0, r1, slice(int(ids[0]), int(ids[0]) + len(ids))
+                      if np.array_equal(ids, np.arange(ids[0], ids[0] + len(ids))) else ids))
+    # the kept pilot history of each distinct command, shared (read-only) by its scenarios,
+    # and the demand of a scenario with H = I is that history too: no copy of either
+    Kc = [np.empty((nk, n)) for _ in range(U)]
+    own = np.zeros(S, bool)
+    for HT, r0, r1, _ in hruns:
+        own[r0:r1] = HT is not None
+    Kd = [np.empty((nk, n)) if own[s] else None for s in range(S)]
+    Pb = np.empty((T, U, n))
+    # the kept samples gather time-major in a stage (a quarter of the budget, at least a
+    # block) and go to the per-scenario arrays when it is full: few copies per scenario
+    any_own = bool(own.any())
+    cap = int(max(T, min(nk, (SIM_CHUNK_BYTES // 4) //
+                         (8 * (S * (m + (2 if any_own else 1) * n) + U * n)))))
+    Sx, Sw = np.empty((cap, S, m)), np.empty((cap, S, n))
+    Sd = np.empty((cap, S, n)) if any_own else None
+    Sp = np.empty((cap, U, n))
+    staged, done = 0, 0                           # rows in the stage; kept rows written
+
+    def flush() -> None:
+        nonlocal staged, done
+        g = slice(done, done + staged)
+        for s in range(S):
+            Kx[s][g] = Sx[:staged, s]
+            Kw[s][g] = Sw[:staged, s]
+            kd = Kd[s]
+            if kd is not None:
+                kd[g] = Sd[:staged, s]  # type: ignore[index]
+        for u in range(U):
+            Kc[u][g] = Sp[:staged, u]
+        done += staged
+        staged = 0
+    z = np.zeros((S, nz))
+    z[:, :m] = np.stack([c.x0 for c in cases])
+    PhiT, GamT = np.ascontiguousarray(plant.Phi.T), np.ascontiguousarray(plant.Gam.T)
+    stepwise = S >= _STEPWISE_FROM
+    Db, Wb = np.empty((T, S, n)), np.empty((T, S, n))
+    Zb = np.empty((T, S, nz))
+    lo_t, hi_t = np.tile(lo, S), np.tile(hi, S)
+    if step_room is not None:
+        posb = np.empty((T, S, n))
+        hitb = np.empty((T, S, n), bool)
+        a = np.zeros(n)
+        a[lag] = plant.decay
+        b = 1.0 - a
+        # operands of one shape (no broadcasting in the per-step loop); one run: vectors
+        rows_ = () if S == 1 else (S, 1)
+        a, b, room = (np.tile(v, rows_) for v in (a, b, step_room))
+        ref = np.zeros_like(a)       # last held input (ideal) or the lag state (exact)
+        t1, t2 = np.empty_like(ref), np.empty_like(ref)
+    tally = _Tally(S, n, N, lo, hi)
+    tmp = np.empty((S, nz))
+    mm, add, sub, mul, mx, mn = (np.matmul, np.add, np.subtract, np.multiply, np.maximum,
+                                 np.minimum)
+    surfaces = model.surfaces
+    for t0 in range(0, N, T):
+        Tb = min(T, N - t0)
+        D, W, Z = Db[:Tb], Wb[:Tb], Zb[:Tb]
+        tb = time[t0:t0 + Tb]
+        i0, i1 = np.searchsorted(kidx, (t0, t0 + Tb))
+        rows: Any = slice(None) if every is None else kidx[i0:i1] - t0
+        Pu = distinct.evaluate(tb, out=Pb[:Tb])
+        for HT, r0, r1, ids in hruns:
+            src_ = Pu[:, ids]
+            if HT is None:
+                D[:, r0:r1] = src_
+            else:
+                k = r1 - r0
+                D[:, r0:r1] = (src_.reshape(Tb * k, n) @ HT).reshape(Tb, k, n) \
+                    if src_.flags.c_contiguous else \
+                    (np.ascontiguousarray(src_).reshape(Tb * k, n) @ HT).reshape(Tb, k, n)
+        W2, D2 = W.reshape(Tb, S * n), D.reshape(Tb, S * n)
+        mx(D2, lo_t, out=W2)                    # = np.clip(demand, lo, hi), faster
+        mn(W2, hi_t, out=W2)
+        hit = None
+        if step_room is not None:
+            # the actuators do not depend on x: their own recursion first
+            pos = posb[:Tb]
+            pos[:] = W
+            Wv, Pv = (W[:, 0], pos[:, 0]) if S == 1 else (W, pos)
+            for k in range(Tb):                 # in place: no allocation per step
+                wk = Wv[k]
+                sub(ref, room, out=t1)
+                add(ref, room, out=t2)
+                mx(Pv[k], t1, out=wk)
+                mn(wk, t2, out=wk)
+                mul(a, ref, out=ref)
+                mul(b, wk, out=t1)
+                add(ref, t1, out=ref)
+            hit = hitb[:Tb]
+            np.greater(np.abs(W - pos), _RATE_TOL * (1.0 + np.abs(W)), out=hit)
+        Z[0] = z
+        if stepwise:                            # the whole batch, one product per step
+            if Tb > 1:
+                mm(W[:Tb - 1].reshape(-1, n), GamT, out=Z[1:].reshape(-1, nz))
+            for k in range(Tb - 1):
+                mm(Z[k], PhiT, out=tmp)
+                add(Z[k + 1], tmp, out=Z[k + 1])
+        else:
+            _propagate(plant.Phi, plant.Gam, Z.transpose(1, 0, 2), W.transpose(1, 0, 2))
+        if t0 + Tb < N:
+            z = Z[Tb - 1] @ PhiT
+            z += W[Tb - 1] @ GamT
+        tally.add(D, hit)
+        kr = int(i1 - i0)
+        if kr:
+            if staged + kr > cap:
+                flush()
+            f = slice(staged, staged + kr)
+            Sx[f] = Z[rows, :, :m]
+            Sw[f] = W[rows]
+            if nl:
+                Sw[f, :, li] = Z[rows, :, m:]   # lagged surfaces: the actuator state
+            if Sd is not None:
+                Sd[f] = D[rows]
+            Sp[f] = Pu[rows]
+            staged += kr
+    flush()
+    uses = tally.uses(time, surfaces, dt)
+    fb = np.zeros((nk, n))
+    tk = time[kept]
+    out: list[SimulationResult] = [None] * S  # type: ignore[list-item]
+    for s, c in enumerate(cases):
+        pil, kd = Kc[int(cid[s])], Kd[s]
+        out[perm[s]] = _finish(model, c, {"x": Kx[s], "pilot": pil, "fb": fb,
+                                          "demand": pil if kd is None else kd,
+                                          "defl": Kw[s]}, tk, dt, slice(None), uses[s])
+    return out
+
+
 def _allocate(case: _Case, u: np.ndarray, n: int) -> np.ndarray:
     try:
         out = case.allocator(u.copy())  # type: ignore[misc]  # called only when set
@@ -944,44 +1246,10 @@ def _limit_use_many(time: np.ndarray, demand: np.ndarray, rate_hit: np.ndarray,
                     ) -> list[tuple[LimitUse, ...]]:
     """The limit use of a chunk of runs at once: ``demand``, ``rate_hit`` of shape (S, N, n)
     (the same numbers as one run at a time: comparisons, counts, maxima)."""
-    lims = (lo, hi)
-    # limit_use's `inside` of (demand, 0) and of (0, demand), one comparison each
-    over, under = _outside(demand, lo, hi)                           # (S, N, n)
-    dmax, dmin = demand.max(axis=1), demand.min(axis=1)              # (S, n)
-    # needed / available travel on the side demanded (inf past a limit of 0, 0 if unlimited)
-    rh = limit_use(dmax, np.zeros_like(dmax), lims)[0]
-    rl = limit_use(np.zeros_like(dmin), dmin, lims)[0]
-    peak_ratio = np.maximum(rh, rl)
-    peak_demand = np.where(rh >= rl, dmax, dmin)
-    # sample k holds over [t_k, t_k + dt); the last sample (t_final) closes the run
-    n_over, n_under = over[:, :-1].sum(axis=1), under[:, :-1].sum(axis=1)
-    both = np.logical_and(over[:, :-1], under[:, :-1]).sum(axis=1) if \
-        np.any(n_over) and np.any(n_under) else 0
-    on_time = (n_over + n_under - both) * dt                         # |over ∪ under|
-    rate_time = rate_hit[:, :-1].sum(axis=1) * dt
-    any_over, any_under = (n_over > 0) | over[:, -1], (n_under > 0) | under[:, -1]
-    out = []
-    for s in range(demand.shape[0]):
-        row = []
-        for j, name in enumerate(surfaces):
-            intervals: list[tuple[float, float, str]] = []
-            for mask, side, hit in ((over[s, :, j], "upper", any_over[s, j]),
-                                    (under[s, :, j], "lower", any_under[s, j])):
-                if not hit:
-                    continue
-                edges = np.diff(np.concatenate([[0], mask.astype(np.int8), [0]]))
-                starts, ends = np.flatnonzero(edges == 1), np.flatnonzero(edges == -1)
-                intervals += [(float(time[a]), float(min(time[b - 1] + dt, time[-1])), side)
-                              for a, b in zip(starts, ends, strict=True)]
-            intervals.sort()
-            row.append(LimitUse(
-                surface=name, lower_deg=float(lo[j]), upper_deg=float(hi[j]),
-                time_on_limit_s=round(float(on_time[s, j]), 12), intervals=tuple(intervals),
-                time_rate_limited_s=round(float(rate_time[s, j]), 12),
-                peak_ratio=float(peak_ratio[s, j]), peak_demand_deg=float(peak_demand[s, j]),
-                max_demand_deg=float(dmax[s, j]), min_demand_deg=float(dmin[s, j])))
-        out.append(tuple(row))
-    return out
+    S, N, n = demand.shape
+    tally = _Tally(S, n, N, lo, hi)
+    tally.add(demand.transpose(1, 0, 2), rate_hit.transpose(1, 0, 2))
+    return tally.uses(time, surfaces, dt)
 
 
 def _resolve_case(model: Aircraft, sc: Scenario, time: np.ndarray,
@@ -1139,7 +1407,10 @@ def simulate_many(
     """Simulate several scenarios at once (batched over scenarios, one time loop).
 
     Scenarios that share a failure (hence ``B_f``) share one ZOH discretisation;
-    the batch runs every group's scenarios together in vectorised steps.
+    the batch runs every group's scenarios together in vectorised steps.  Open-loop
+    scenarios (no controller, no allocator) advance up to 256 at a time in blocks of time
+    steps (each distinct command sampled once, one product per step for the whole batch);
+    the results equal separate :func:`simulate` calls to rounding (1e-12 relative, tested).
 
     Parameters
     ----------
@@ -1218,10 +1489,16 @@ def simulate_many(
         plant = _plant(model, cases[idx[0]].failure.effectiveness, h)
         # scenarios without feedback or allocator take the fast, precomputed-input path
         fast = [i for i in idx if cases[i].law is None and cases[i].allocator is None]
-        slow = [i for i in idx if i not in fast]
-        for part in (fast, slow):
-            nc = None if part is fast else max(
-                (c.law.n_states for c in (cases[i] for i in part) if c.law is not None), default=0)
+        fast_set = set(fast)
+        slow = [i for i in idx if i not in fast_set]
+        for a in range(0, len(fast), _BATCH_ROWS):  # time-major blocks, bounded memory
+            chunk = fast[a:a + _BATCH_ROWS]
+            for i, res in zip(chunk, _run_open(model, plant, [cases[i] for i in chunk],
+                                               time, h, kept), strict=True):
+                results[i] = res
+        for part in (slow,):
+            nc = max((c.law.n_states for c in (cases[i] for i in part) if c.law is not None),
+                     default=0)
             rows = _sim_chunk_rows(model, time.size, nc)
             for a in range(0, len(part), rows):     # bounded working memory per chunk
                 chunk = part[a:a + rows]
