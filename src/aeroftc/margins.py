@@ -282,7 +282,8 @@ def _lower(Mw: np.ndarray, d: np.ndarray) -> tuple[float, np.ndarray]:
     r, lam, q, _ = best
     if r == 0:
         return 0.0, np.full(k, np.inf + 0j)
-    return r, q / lam
+    with np.errstate(over="ignore"):   # |λ| subnormal: 1/|λ| is not a float, the size is inf
+        return r, q / lam
 
 
 def _check_square_stack(M: object) -> np.ndarray:
