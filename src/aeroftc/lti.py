@@ -464,6 +464,9 @@ def evaluate(sys: object, x: object, *, method: str = "auto") -> np.ndarray:
             out += (ss.C[:, 0][:, None, None] * ss.B[0, :][None, :, None]) / (s - ss.A[0, 0])
             return out
         engine = _engine(ss, method)
+        if engine == "schur" and method == "auto" and _modal_ok(ss, s.size):
+            out += _modal_response(ss, s)
+            return out
         if engine == "schur":
             out += _schur_response(ss, s)
             return out
@@ -745,6 +748,95 @@ def _schur_response(ss: StateSpaceData, s: np.ndarray) -> np.ndarray:
         _tri_solve(T, X, sv, blocks, 0, len(blocks))
         out[:, :, lo:lo + Nc] = _rmul(Lm, X).reshape(Lm.shape[0], r, Nc)
     return out.transpose(1, 0, 2) if dual else out
+
+
+#: the modal engine is used while the 1-norm condition number of the real eigenvector
+#: basis (unit columns) is at most this; beyond it the Schur back substitution is kept
+_MAX_MODAL_COND = 1e6
+
+
+def _modal_form(ss: StateSpaceData) -> tuple[np.ndarray, ...]:
+    """Real modal form of the balanced Schur form, as the rank-one terms of the response.
+
+    ``T V = V M`` with ``M`` block diagonal (LAPACK ``dgeev`` on the quasi-triangular
+    ``T``): per real eigenvalue ``λ`` its eigenvector, per complex pair ``a ± ib``
+    (b > 0) the real and imaginary parts ``x, y`` of the unit eigenvector of ``a + ib``, so
+    that ``T [x y] = [x y] [[a, b], [−b, a]]`` (one scale for both columns keeps that
+    block).  With ``Ĉ = C̃ V`` and ``B̂ = V⁻¹ B̃`` (real),
+
+    ``C̃ (sI − T)⁻¹ B̃ = Σ_real ĉ b̂ᵀ / (s − λ)
+    + Σ_pairs [(s − a)(ĉ_x b̂_xᵀ + ĉ_y b̂_yᵀ) + b (ĉ_x b̂_yᵀ − ĉ_y b̂_xᵀ)] / ((s − λ)(s − λ̄))``.
+
+    Returns the real eigenvalues, the pairs' ``a`` and ``b``, the terms' matrices stacked
+    as ``Kt`` (shape (p m, n): real terms, then the pairs' ``(s − a)`` terms, then their
+    ``b`` terms) and ``κ₁(V)`` (LAPACK ``dgecon`` estimate; ``inf`` if V is singular or
+    not finite).
+    """
+    T, Bt, Ct, _ = _schur_cached(ss)
+    n = T.shape[0]
+    p, m = Ct.shape[0], Bt.shape[1]
+    with np.errstate(all="ignore"):
+        lam, W = scipy.linalg.eig(T, check_finite=False)
+    first = lam.imag > 0  # LAPACK: a pair is (a + ib, a − ib), eigenvectors v, conj(v)
+    real = lam.imag == 0
+    i = np.flatnonzero(first)
+    r = np.flatnonzero(real)
+    bad = (np.array([]), np.array([]), np.array([]), np.zeros((p * m, 0)), np.array(np.inf))
+    if r.size + 2 * i.size != n or not np.isfinite(W).all():
+        return bad
+    V = np.concatenate([W[:, r].real, W[:, i].real, W[:, i].imag], axis=1)
+    lu, piv, info = scipy.linalg.lapack.dgetrf(V)
+    if info != 0:
+        return bad
+    rc, _ = scipy.linalg.lapack.dgecon(lu, float(np.abs(V).sum(axis=0).max()), norm="1")
+    if not rc > 0:
+        return bad
+    Bh, _ = scipy.linalg.lapack.dgetrs(lu, piv, Bt)
+    Ch = Ct @ V
+    nr, npair = r.size, i.size
+    cr, br = Ch[:, :nr].T[:, :, None], Bh[:nr][:, None, :]
+    cx, bx = Ch[:, nr:nr + npair].T[:, :, None], Bh[nr:nr + npair][:, None, :]
+    cy, by = Ch[:, nr + npair:].T[:, :, None], Bh[nr + npair:][:, None, :]
+    K = np.concatenate([cr * br, cx * bx + cy * by, cx * by - cy * bx]).reshape(n, p * m)
+    return (lam[r].real, lam[i].real, lam[i].imag, np.ascontiguousarray(K.T),
+            np.array(1.0 / float(rc)))
+
+
+def _modal_ok(ss: StateSpaceData, n_points: int) -> bool:
+    """Whether :func:`_modal_response` is used: enough points, well-conditioned eigenvectors."""
+    n = ss.n_states
+    if n_points * min(ss.n_inputs, ss.n_outputs) < n // 4 and \
+            ("modal", id(ss)) not in _FORM_CACHE:
+        return False  # the O(n³) eigenvector setup would cost more than it saves
+    return bool(_cached_form("modal", ss, _modal_form)[4] <= _MAX_MODAL_COND)
+
+
+def _modal_response(ss: StateSpaceData, s: np.ndarray) -> np.ndarray:
+    """``C̃ (sI − T)⁻¹ B̃`` for all s from the real modal form (:func:`_modal_form`).
+
+    One real-times-complex matrix product ``Kt (p m × n) · W (n × N)`` with the
+    weights ``W`` = 1/(s − λ), (s − a)/((s − λ)(s − λ̄)), b/((s − λ)(s − λ̄)):
+    O(n p m) per frequency instead of the back substitution's O(n² min(p, m)).
+    """
+    lr, a, b, Kt, _ = _cached_form("modal", ss, _modal_form)
+    nr, npair = lr.size, a.size
+    n = nr + 2 * npair
+    p, m = ss.n_outputs, ss.n_inputs
+    out = np.empty((p * m, s.size), dtype=complex)
+    chunk = max(1, int(_X_ENTRIES // max(1, n)))
+    for lo in range(0, s.size, chunk):
+        sc = s[lo:lo + chunk]
+        W = np.empty((n, sc.size), dtype=complex)
+        Wr, Wa, Wb = W[:nr], W[nr:nr + npair], W[nr + npair:]
+        np.subtract(sc[None, :], lr[:, None], out=Wr)
+        np.reciprocal(Wr, out=Wr)
+        np.subtract(sc[None, :], a[:, None], out=Wa)          # u = s − a
+        q = (Wa - 1j * b[:, None]) * (Wa + 1j * b[:, None])  # (s − λ)(s − λ̄), no cancellation
+        np.reciprocal(q, out=q)
+        np.multiply(q, b[:, None], out=Wb)
+        Wa *= q
+        out[:, lo:lo + sc.size] = _rmul(Kt, W)
+    return out.reshape(p, m, s.size)
 
 
 def _hessenberg_form(ss: StateSpaceData) -> tuple[np.ndarray, ...]:
