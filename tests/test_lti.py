@@ -222,7 +222,7 @@ def test_property_equals_direct_solve_including_defective(n: int, m: int, p: int
     w = np.array([0.05, 0.7, 3.0, 40.0]) + 0.013
     ref = np.stack([C @ np.linalg.solve(1j * wk * np.eye(n) - A, B) + D for wk in w], axis=2)
     cond = max(np.linalg.cond(1j * wk * np.eye(n) - A) for wk in w)
-    for method in ("schur", "hessenberg"):
+    for method in ("auto", "schur", "hessenberg"):
         got = frequency_response_array(StateSpaceData(A, B, C, D), w, method=method)
         # both backward stable: error <~ n eps cond(sI - A) relative to the scale of the terms
         scale = np.abs(C).sum() * np.abs(B).sum() * max(
@@ -308,6 +308,93 @@ def test_repeated_poles_of_decoupled_blocks_stay_on_the_schur_engine() -> None:
     from aeroftc import lti
 
     loop = aeroftc.lateral_example()
-    assert lti._engine(as_state_space(loop.state_space()), "auto") == "schur"
+    assert lti._engine(as_state_space(loop.state_space()), "auto") in ("schur", "modal")
     g = StateSpaceData(-np.eye(4), np.ones((4, 2)), np.ones((2, 4)), np.zeros((2, 2)))
-    assert lti._engine(g, "auto") == "schur"
+    assert lti._engine(g, "auto") in ("schur", "modal")
+
+
+# ---------------------------------------------------------------------------
+# the modal engine (method="auto" on well-conditioned eigenvector bases)
+
+
+def _dense(ss: StateSpaceData, x: np.ndarray) -> np.ndarray:
+    n = ss.n_states
+    return np.stack([ss.C @ np.linalg.solve(xk * np.eye(n) - ss.A, ss.B) + ss.D for xk in x],
+                    axis=2)
+
+
+def _normwise(a: np.ndarray, b: np.ndarray) -> float:
+    return float(np.max(np.linalg.norm(a - b, axis=(0, 1)) / np.linalg.norm(b, axis=(0, 1))))
+
+
+@pytest.mark.parametrize("n, m", [(3, 1), (20, 8), (60, 2), (120, 4)])
+def test_modal_engine_agrees_with_dense_solve_and_schur(n: int, m: int) -> None:
+    # random stable systems with real and complex poles: the default engine is the modal
+    # one, and it is as close to a dense LAPACK solve per frequency as the Schur engine is
+    from aeroftc import lti
+
+    np.random.seed(7 * n + m)  # noqa: NPY002 - control.rss uses the global generator
+    ss = as_state_space(control.rss(n, m, m, strictly_proper=False))
+    w = np.concatenate([[0.0], np.logspace(-2, 3, 200)])
+    assert lti._engine(ss, "auto", w.size) == "modal"
+    ref = _dense(ss, 1j * w)
+    auto = frequency_response_array(ss, w)
+    schur = frequency_response_array(ss, w, method="schur")
+    assert _normwise(auto, ref) <= max(2 * _normwise(schur, ref), 1e-14)
+    assert _rel_err(auto, ref) <= max(2 * _rel_err(schur, ref), 1e-13)
+    # off the axis too (Nyquist indentations), and discrete
+    x = np.array([0.3 + 2j, -0.05 + 0.7j, 5.0 - 1j])
+    ref = _dense(ss, x)
+    assert _normwise(evaluate(ss, x), ref) <= max(
+        2 * _normwise(evaluate(ss, x, method="schur"), ref), 1e-14)
+
+
+def test_modal_engine_discrete_and_wide() -> None:
+    np.random.seed(3)  # noqa: NPY002 - control.rss uses the global generator
+    sysd = control.c2d(control.rss(30, 2, 5), 0.05)
+    w = np.linspace(0.0, math.pi / 0.05, 300)
+    got = frequency_response_array(sysd, w)
+    assert got.shape == (2, 5, w.size)
+    assert _rel_err(got, _pc_response(sysd, w)) < 1e-9
+
+
+def test_modal_engine_refused_for_ill_conditioned_eigenvectors() -> None:
+    # strongly non-normal A (distinct eigenvalues, large coupling): the modal sum would
+    # cancel (its error grows like eps·κ(V)); the guard keeps the Schur back substitution
+    from aeroftc import lti
+
+    rng = np.random.default_rng(5)
+    n = 12
+    T = np.diag(-rng.uniform(0.05, 3.0, n)) + 5.0 * np.triu(rng.normal(size=(n, n)), 1)
+    Q, _ = np.linalg.qr(rng.normal(size=(n, n)))
+    ss = StateSpaceData(Q @ T @ Q.T, rng.normal(size=(n, 1)), rng.normal(size=(1, n)),
+                        [[0.0]])
+    w = np.logspace(-2, 2, 20)
+    assert float(lti._modal_form(ss)[4]) > 1e6
+    assert lti._engine(ss, "auto", w.size) == "schur"
+    assert np.array_equal(frequency_response_array(ss, w),
+                          frequency_response_array(ss, w, method="schur"))
+    # what the guard prevents: the modal sum is far less accurate here
+    truth = _mp_response(ss.A, ss.B, ss.C, 1j * w)  # 40 digits
+    modal = lti._modal_response(ss, 1j * w)[0, 0]
+    assert _rel_err(modal, truth) > 100 * _rel_err(frequency_response_array(ss, w)[0, 0], truth)
+
+
+def test_modal_engine_pole_on_the_grid_and_few_points() -> None:
+    from aeroftc import lti
+
+    # undamped pair ±2j and a real pole at -1: exact response at 1 and 2 rad/s
+    A = np.array([[0.0, 2.0, 0.0], [-2.0, 0.0, 0.0], [0.0, 0.0, -1.0]])
+    B = np.array([[1.0], [0.0], [1.0]])
+    C = np.array([[1.0, 0.0, 1.0]])
+    ss = StateSpaceData(A, B, C, [[0.0]])
+    w = np.array([1.0, 2.0, 3.0])
+    assert lti._engine(ss, "auto", w.size) == "modal"
+    g = frequency_response_array(ss, w)[0, 0]
+    s = 1j * w[[0, 2]]
+    assert np.allclose(g[[0, 2]], s / (s**2 + 4) + 1 / (s + 1), rtol=1e-14)
+    assert not np.isfinite(g[1])
+    # one point on a large system: the O(n³) eigenvectors are not worth it
+    np.random.seed(11)  # noqa: NPY002 - control.rss uses the global generator
+    big = as_state_space(control.rss(80, 1, 1))
+    assert lti._engine(big, "auto", 1) == "schur"

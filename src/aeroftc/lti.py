@@ -463,8 +463,8 @@ def evaluate(sys: object, x: object, *, method: str = "auto") -> np.ndarray:
         if n == 1:
             out += (ss.C[:, 0][:, None, None] * ss.B[0, :][None, :, None]) / (s - ss.A[0, 0])
             return out
-        engine = _engine(ss, method)
-        if engine == "schur" and method == "auto" and _modal_ok(ss, s.size):
+        engine = _engine(ss, method, s.size)
+        if engine == "modal":
             out += _modal_response(ss, s)
             return out
         if engine == "schur":
@@ -647,14 +647,19 @@ def _schur_fragile(ss: StateSpaceData) -> str:
     return ""
 
 
-def _engine(ss: StateSpaceData, method: str) -> str:
-    """The engine for ``method``: ``"auto"`` is Schur unless :func:`_schur_fragile` objects."""
+def _engine(ss: StateSpaceData, method: str, n_points: int = 1000) -> str:
+    """The engine for ``method`` at ``n_points`` points.
+
+    ``"auto"`` is Hessenberg (refined) where :func:`_schur_fragile` objects, else modal
+    where :func:`_modal_ok` allows, else Schur.
+    """
     if method != "auto":
         return method
     if ss.n_states < 2:
         return "schur"
-    return "hessenberg" if _cached_form("fragile", ss, lambda s: (_schur_fragile(s),))[0] \
-        else "schur"
+    if _cached_form("fragile", ss, lambda s: (_schur_fragile(s),))[0]:
+        return "hessenberg"
+    return "modal" if _modal_ok(ss, n_points) else "schur"
 
 
 def _schur_cached(ss: StateSpaceData) -> tuple[np.ndarray, ...]:
@@ -751,8 +756,11 @@ def _schur_response(ss: StateSpaceData, s: np.ndarray) -> np.ndarray:
 
 
 #: the modal engine is used while the 1-norm condition number of the real eigenvector
-#: basis (unit columns) is at most this; beyond it the Schur back substitution is kept
-_MAX_MODAL_COND = 1e6
+#: basis is at most this many times max(n, 10); beyond it the Schur back substitution is
+#: kept.  Measured on 12-state non-normal matrices (T = diag + γ·upper, rotated), the modal
+#: error is about 3e-17 κ₁ relative, within 10x of the Schur engine's up to κ₁ ≈ 1e3;
+#: random stable systems (control.rss) have κ₁ ≈ 10 n–40 n with errors equal to Schur's
+_MODAL_COND_PER_STATE = 100.0
 
 
 def _modal_form(ss: StateSpaceData) -> tuple[np.ndarray, ...]:
@@ -808,7 +816,7 @@ def _modal_ok(ss: StateSpaceData, n_points: int) -> bool:
     if n_points * min(ss.n_inputs, ss.n_outputs) < n // 4 and \
             ("modal", id(ss)) not in _FORM_CACHE:
         return False  # the O(n³) eigenvector setup would cost more than it saves
-    return bool(_cached_form("modal", ss, _modal_form)[4] <= _MAX_MODAL_COND)
+    return bool(_cached_form("modal", ss, _modal_form)[4] <= _MODAL_COND_PER_STATE * max(n, 10))
 
 
 def _modal_response(ss: StateSpaceData, s: np.ndarray) -> np.ndarray:
