@@ -365,12 +365,12 @@ def test_modal_engine_refused_for_ill_conditioned_eigenvectors() -> None:
 
     rng = np.random.default_rng(5)
     n = 12
-    T = np.diag(-rng.uniform(0.05, 3.0, n)) + 5.0 * np.triu(rng.normal(size=(n, n)), 1)
+    T = np.diag(-rng.uniform(0.05, 3.0, n)) + 2.0 * np.triu(rng.normal(size=(n, n)), 1)
     Q, _ = np.linalg.qr(rng.normal(size=(n, n)))
     ss = StateSpaceData(Q @ T @ Q.T, rng.normal(size=(n, 1)), rng.normal(size=(1, n)),
                         [[0.0]])
     w = np.logspace(-2, 2, 20)
-    assert float(lti._modal_form(ss)[4]) > 1e6
+    assert float(lti._modal_form(ss)[4]) > lti._MODAL_COND_PER_STATE * n
     assert lti._engine(ss, "auto", w.size) == "schur"
     assert np.array_equal(frequency_response_array(ss, w),
                           frequency_response_array(ss, w, method="schur"))
@@ -393,7 +393,7 @@ def test_modal_engine_pole_on_the_grid_and_few_points() -> None:
     g = frequency_response_array(ss, w)[0, 0]
     s = 1j * w[[0, 2]]
     assert np.allclose(g[[0, 2]], s / (s**2 + 4) + 1 / (s + 1), rtol=1e-14)
-    assert not np.isfinite(g[1])
+    assert not abs(g[1]) < 1e12  # on the pole: inf, or as large as the rounding of ±2j allows
     # one point on a large system: the O(n³) eigenvectors are not worth it
     np.random.seed(11)  # noqa: NPY002 - control.rss uses the global generator
     big = as_state_space(control.rss(80, 1, 1))
