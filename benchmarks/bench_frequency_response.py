@@ -1,15 +1,18 @@
-"""Benchmark: aeroftc.frequency_response_array against python-control's, n = 4, 20, 50, 200 states.
+"""Benchmark: aeroftc.frequency_response_array against python-control's (with slycot).
 
-Run: ``python benchmarks/bench_frequency_response.py``.  Prints, for each size, the best of
-several runs of python-control's ``StateSpace.frequency_response`` (slycot's TB05AD one
-frequency at a time when slycot is importable, else a LAPACK solve per frequency) and of
-``aeroftc.frequency_response_array`` (one Hessenberg reduction, all 1000 frequencies solved at
-once), their ratio and the largest relative difference.  aeroftc's default engine is the
-blocked Schur back substitution; the vectorised Hessenberg elimination is shown too.
+Run: ``python benchmarks/bench_frequency_response.py``.  For random stable systems
+(``control.rss``) with n = 20, 50, 100, 200, 500 states and 1, 2, 4, 8 inputs × as many
+outputs, 1000 frequencies, it times python-control's ``StateSpace.frequency_response``
+(slycot's TB05AD one frequency at a time when slycot is importable — the baseline a
+python-control user has — else a LAPACK solve per frequency) and
+``aeroftc.frequency_response_array`` on the user's path (a python-control object, so the
+conversion, balancing, Schur form and eigenvectors are recomputed on every call), and
+prints both absolute times, their ratio, the engine ``method="auto"`` chose and the largest
+relative difference from a dense LAPACK solve per frequency (``numpy.linalg.solve``) for
+ours and for the baseline.  The first line says whether slycot was used.
 
-slycot is optional: it is looked for on the normal path and, failing that, in the
-directory named by the environment variable ``AEROFTC_SLYCOT_PATH`` (so that it can be
-installed for the benchmark only: ``pip install --target DIR slycot``).
+slycot is in the ``bench`` extra (``pip install aeroftc[bench]``); it is also looked for in
+the directory named by the environment variable ``AEROFTC_SLYCOT_PATH``.
 """
 
 from __future__ import annotations
@@ -32,63 +35,70 @@ if os.environ.get("AEROFTC_SLYCOT_PATH"):
 import control  # noqa: E402
 
 import aeroftc  # noqa: E402
+from aeroftc import lti  # noqa: E402
 
 try:
-    import slycot  # noqa: F401, E402
+    import slycot  # noqa: E402
 
-    HAVE_SLYCOT = True
+    SLYCOT = f"slycot {slycot.__version__}"
 except ImportError:
-    HAVE_SLYCOT = False
+    SLYCOT = ""
+
+
+def _dense(ss: lti.StateSpaceData, w: np.ndarray) -> np.ndarray:
+    """The reference: one dense complex LAPACK solve of (jωI − A) X = B per frequency."""
+    eye = np.eye(ss.n_states)
+    return np.stack([ss.C @ np.linalg.solve(1j * wk * eye - ss.A, ss.B) + ss.D for wk in w],
+                    axis=2)
+
+
+def _rel(a: np.ndarray, b: np.ndarray) -> float:
+    return float(np.max(np.abs(a - b) / np.abs(b)))
 
 
 def main() -> None:
-    np.random.seed(0)  # noqa: NPY002 - control.rss uses the global generator
     w = np.logspace(-2, 3, 1000)
-    print(f"python-control {control.__version__}, slycot: "
-          f"{'yes (TB05AD)' if HAVE_SLYCOT else 'no (LAPACK solve per frequency)'}; "
-          f"OPENBLAS_NUM_THREADS={os.environ['OPENBLAS_NUM_THREADS']}; "
-          f"1000 frequencies; times = median [min–max] of several runs")
-    sizes = [(4, 2, 2), (20, 2, 4), (50, 2, 4)] + ([] if H.QUICK else [(200, 2, 4)])
-    ns, t_ours, t_pc_all = [], [], []
-    for n, m, p in sizes:
-        sys_ = control.rss(n, p, m)
-        ours = aeroftc.frequency_response_array(sys_, w)
-        ref = np.asarray(sys_.frequency_response(w).complex).reshape(p, m, -1)
-        err = float(np.max(np.abs(ours - ref) / np.abs(ref)))
-        rep = (3 if H.QUICK else 5) if n <= 50 else 3
-        t_pc = H.measure(lambda s=sys_: s.frequency_response(w), repeat=rep)
-        t_us = H.measure(lambda s=sys_: aeroftc.frequency_response_array(s, w), repeat=rep)
-        hess = aeroftc.frequency_response_array(sys_, w, method="hessenberg")
-        err_h = float(np.max(np.abs(hess - ref) / np.abs(ref)))
-        t_h = H.measure(lambda s=sys_: aeroftc.frequency_response_array(s, w, method="hessenberg"),
-                        repeat=1 if n >= 200 else rep)
-        base = f"python-control{' + slycot' if HAVE_SLYCOT else ''}"
-        H.record("frequency response", f"n = {n}, {m} inputs × {p} outputs, 1000 ω", t_us,
-                 t_pc, baseline_name=base, note=f"max rel diff {err:.0e}")
-        H.record("frequency response", f"n = {n}, hessenberg engine", t_h, t_pc,
-                 baseline_name=base, note=f"max rel diff {err_h:.0e}")
-        ns.append(n)
-        t_ours.append(t_us)
-        t_pc_all.append(t_pc)
-    H.scaling("frequency response", "states", ns, t_ours, baseline=t_pc_all,
-              baseline_name=f"python-control{' + slycot' if HAVE_SLYCOT else ''}",
-              note="1000 frequencies, random stable systems (control.rss)")
-    # issue 16: the lead at every channel count up to 8 (m = p inputs and outputs), and at
-    # n = 500; the user's path (conversion and Schur form on every call)
-    chans = (1, 2, 4, 8)
-    cases = [(20, chans), (200, (2, 8))] if H.QUICK else [(20, chans), (200, chans), (500, chans)]
-    for n, ms in cases:
-        for m in ms:
+    base = "python-control + " + SLYCOT if SLYCOT else "python-control (no slycot)"
+    used = f"yes, {SLYCOT} (TB05AD per frequency)" if SLYCOT else \
+        "NO (LAPACK solve per frequency)"
+    print(f"python-control {control.__version__}, slycot used: {used}; "
+          f"OPENBLAS_NUM_THREADS={os.environ['OPENBLAS_NUM_THREADS']}; 1000 frequencies; "
+          "times = median [min–max] of several runs; the user's path (setup on every call)")
+    sizes = (20, 100, 200) if H.QUICK else (20, 50, 100, 200, 500)
+    chans = (1, 8) if H.QUICK else (1, 2, 4, 8)
+    by_m: dict[int, tuple[list[int], list[H.Stats], list[H.Stats]]] = {}
+    for n in sizes:
+        for m in chans:
+            np.random.seed(1000 * n + m)  # noqa: NPY002 - control.rss uses the global generator
             sys_ = control.rss(n, m, m)
-            rep = 3 if n <= 200 else 2
+            ss = lti.as_state_space(sys_)
+            rep = (3 if H.QUICK else 5) if n <= 200 else 3
             t_pc = H.measure(lambda s=sys_: s.frequency_response(w), repeat=rep)
             t_us = H.measure(lambda s=sys_: aeroftc.frequency_response_array(s, w), repeat=rep)
+            ref = _dense(ss, w)
             ours = aeroftc.frequency_response_array(sys_, w)
-            ref = np.asarray(sys_.frequency_response(w).complex).reshape(m, m, -1)
-            err = float(np.max(np.abs(ours - ref) / np.abs(ref)))
-            base = f"python-control{' + slycot' if HAVE_SLYCOT else ''}"
-            H.record("frequency response by channel count", f"n = {n}, {m} × {m} channels",
-                     t_us, t_pc, baseline_name=base, note=f"max rel diff {err:.0e}")
+            theirs = np.asarray(sys_.frequency_response(w).complex).reshape(m, m, -1)
+            H.record("frequency response", f"n = {n}, {m} × {m} channels, 1000 ω", t_us, t_pc,
+                     baseline_name=base,
+                     note=f"engine {lti._engine(ss, 'auto', w.size)}; max rel diff from a dense "
+                          f"solve: ours {_rel(ours, ref):.0e}, baseline {_rel(theirs, ref):.0e}")
+            e = by_m.setdefault(m, ([], [], []))
+            e[0].append(n)
+            e[1].append(t_us)
+            e[2].append(t_pc)
+    for m, (ns, t_ours, t_base) in by_m.items():
+        H.scaling("frequency response", f"states ({m} × {m} channels)", ns, t_ours,
+                  baseline=t_base, baseline_name=base,
+                  note="1000 frequencies, random stable systems (control.rss)")
+    # the explicit engines at one size, for reference
+    np.random.seed(7)  # noqa: NPY002
+    sys_ = control.rss(100, 4, 4)
+    t_pc = H.measure(lambda: sys_.frequency_response(w), repeat=3)
+    for method in ("schur", "hessenberg"):
+        t = H.measure(lambda m_=method: aeroftc.frequency_response_array(sys_, w, method=m_),
+                      repeat=1 if method == "hessenberg" else 3)
+        H.record("frequency response", f"n = 100, 4 × 4 channels, method={method!r}", t, t_pc,
+                 baseline_name=base)
 
 
 if __name__ == "__main__":
