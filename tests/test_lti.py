@@ -11,6 +11,7 @@ import math
 import control
 import numpy as np
 import pytest
+import scipy.linalg
 import scipy.signal
 from hypothesis import given, settings
 from hypothesis import strategies as st
@@ -398,3 +399,29 @@ def test_modal_engine_pole_on_the_grid_and_few_points() -> None:
     np.random.seed(11)  # noqa: NPY002 - control.rss uses the global generator
     big = as_state_space(control.rss(80, 1, 1))
     assert lti._engine(big, "auto", 1) == "schur"
+
+
+@pytest.mark.parametrize("copies, extra", [(3, 0), (2, 7)])
+def test_modal_engine_keeps_repeated_eigenvalues_together(copies: int, extra: int) -> None:
+    # identical blocks (actuators, Padé blocks) give exactly repeated eigenvalues, whose
+    # eigenvectors in a Schur basis are ill-determined; the modal form keeps each cluster as
+    # one diagonal block and stays as accurate as the Schur engine
+    from aeroftc import lti
+
+    np.random.seed(4)  # noqa: NPY002 - control.rss uses the global generator
+    g = as_state_space(control.rss(6, 1, 1))
+    A = scipy.linalg.block_diag(*([g.A] * copies), *([np.diag(-np.arange(1.0, extra + 1))]
+                                                     if extra else []))
+    n = A.shape[0]
+    rng = np.random.default_rng(1)
+    Q, _ = np.linalg.qr(rng.normal(size=(n, n)))
+    ss = StateSpaceData(Q @ A @ Q.T, rng.normal(size=(n, 3)), rng.normal(size=(2, n)),
+                        np.zeros((2, 3)))
+    w = np.concatenate([[0.0], np.logspace(-2, 3, 200)])
+    form = lti._modal_form(ss)
+    assert lti._engine(ss, "auto", w.size) == "modal"
+    assert form[5].shape[0] >= 6 * copies  # every copy's eigenvalues clustered
+    ref = _dense(ss, 1j * w)
+    schur = frequency_response_array(ss, w, method="schur")
+    assert _normwise(frequency_response_array(ss, w), ref) <= max(2 * _normwise(schur, ref),
+                                                                  1e-14)

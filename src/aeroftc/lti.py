@@ -763,36 +763,137 @@ def _schur_response(ss: StateSpaceData, s: np.ndarray) -> np.ndarray:
 _MODAL_COND_PER_STATE = 100.0
 
 
+#: eigenvalues closer than this (relative) are kept together in one diagonal block of the
+#: modal form (identical actuators or Padé blocks give exactly repeated eigenvalues, whose
+#: eigenvectors in a Schur basis are ill-determined); clusters larger than _MAX_CLUSTER
+#: states leave the modal engine
+_CLUSTER_RTOL = 1e-3
+_MAX_CLUSTER = 24
+_MAX_GROUPS = 32
+
+
+def _diagonal_blocks(T: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Starts, sizes (1 or 2) and eigenvalue (imaginary part ≥ 0) of each diagonal block."""
+    n = T.shape[0]
+    sub = np.concatenate([np.diag(T, -1) != 0, [False]])
+    starts = []
+    k = 0
+    while k < n:
+        starts.append(k)
+        k += 2 if sub[k] else 1
+    st = np.array(starts, dtype=int)
+    sz = np.diff(np.append(st, n))
+    lam = _schur_eigenvalues(T)[st]
+    return st, sz, np.where(lam.imag < 0, lam.conj(), lam)
+
+
+def _clusters(lam: np.ndarray, sizes: np.ndarray, nu: float) -> np.ndarray:
+    """Cluster label per diagonal block (−1: alone), single linkage on relative distance.
+
+    A 2x2 block whose pair is closer than that to its own conjugate (a double real
+    eigenvalue split by round-off) is a cluster by itself.
+    """
+    nb = lam.size
+    d = np.abs(lam[:, None] - lam[None, :])
+    close = d <= _CLUSTER_RTOL * np.maximum(np.abs(lam)[:, None], np.abs(lam)[None, :]) \
+        + 1e-12 * nu
+    label = np.arange(nb)
+    for _ in range(nb):  # propagate the smallest label through the links
+        new = np.where(close, label[None, :], nb).min(axis=1)
+        if np.array_equal(new, label):
+            break
+        label = new
+    counts = np.bincount(label, minlength=nb)
+    self_pair = (sizes == 2) & (2 * np.abs(lam.imag) <= _CLUSTER_RTOL * np.abs(lam) + 1e-12 * nu)
+    return np.where((counts[label] > 1) | self_pair[label], label, -1)
+
+
 def _modal_form(ss: StateSpaceData) -> tuple[np.ndarray, ...]:
-    """Real modal form of the balanced Schur form, as the rank-one terms of the response.
+    """Real block-modal form of the balanced Schur form, as the terms of the response.
 
-    ``T V = V M`` with ``M`` block diagonal (LAPACK ``dgeev`` on the quasi-triangular
-    ``T``): per real eigenvalue ``λ`` its eigenvector, per complex pair ``a ± ib``
-    (b > 0) the real and imaginary parts ``x, y`` of the unit eigenvector of ``a + ib``, so
-    that ``T [x y] = [x y] [[a, b], [−b, a]]`` (one scale for both columns keeps that
-    block).  With ``Ĉ = C̃ V`` and ``B̂ = V⁻¹ B̃`` (real),
+    ``T V = V M`` with ``M`` block diagonal.  Eigenvalues closer than ``_CLUSTER_RTOL``
+    (relative; at most ``_MAX_GROUPS`` clusters of ``_MAX_CLUSTER`` states) are first
+    brought together at the top of the Schur form (LAPACK ``dtrsen``, orthogonal) and
+    kept as one diagonal block ``D`` each, decoupled from the blocks above by a Sylvester
+    equation (``dtrsyl``).  Every other eigenvalue gets its eigenvector (``dgeev`` on the
+    trailing quasi-triangular block, extended to the clusters' rows by one solve): per
+    real eigenvalue ``λ`` the eigenvector; per complex pair ``a ± ib`` (b > 0) the real
+    and imaginary parts ``x, y`` of the unit eigenvector of ``a + ib``, so that
+    ``T [x y] = [x y] [[a, b], [−b, a]]`` (one scale for both columns keeps that block).
+    With ``Ĉ = C̃ V`` and ``B̂ = V⁻¹ B̃`` (real),
 
-    ``C̃ (sI − T)⁻¹ B̃ = Σ_real ĉ b̂ᵀ / (s − λ)
+    ``C̃ (sI − T)⁻¹ B̃ = Ĉ_D (sI − D)⁻¹ B̂_D + Σ_real ĉ b̂ᵀ / (s − λ)
     + Σ_pairs [(s − a)(ĉ_x b̂_xᵀ + ĉ_y b̂_yᵀ) + b (ĉ_x b̂_yᵀ − ĉ_y b̂_xᵀ)] / ((s − λ)(s − λ̄))``.
 
     Returns the real eigenvalues, the pairs' ``a`` and ``b``, the terms' matrices stacked
-    as ``Kt`` (shape (p m, n): real terms, then the pairs' ``(s − a)`` terms, then their
-    ``b`` terms) and ``κ₁(V)`` (LAPACK ``dgecon`` estimate; ``inf`` if V is singular or
-    not finite).
+    as ``Kt`` (shape (p m, ·): real terms, then the pairs' ``(s − a)`` terms, then their
+    ``b`` terms), ``κ₁(V)`` (LAPACK ``dgecon`` estimate; ``inf`` if V is singular or not
+    finite, or a cluster too large), and the clusters' ``D``, ``Ĉ_D``, ``B̂_D``.
     """
     T, Bt, Ct, _ = _schur_cached(ss)
     n = T.shape[0]
     p, m = Ct.shape[0], Bt.shape[1]
+    bad = (np.array([]), np.array([]), np.array([]), np.zeros((p * m, 0)), np.array(np.inf),
+           np.zeros((0, 0)), np.zeros((p, 0)), np.zeros((0, m)))
+    nu = float(np.abs(T).max()) if n else 0.0
+    st, sz, blam = _diagonal_blocks(T)
+    label = _clusters(blam, sz, nu)
+    kc = 0  # rows 0..kc-1: the clusters, each contiguous
+    groups: list[tuple[int, int]] = []
+    if (label >= 0).any():
+        Q = np.eye(n)
+        T = T.copy()
+        for c in np.unique(label[label >= 0]):
+            cst, csz, clam = _diagonal_blocks(T)
+            # identify the cluster's blocks in the reordered T by their nearest original block
+            near = np.abs(clam[:, None] - blam[None, :]).argmin(axis=1)
+            sel = np.zeros(n, dtype=np.int32)
+            mine = label[near] == c
+            for j in np.flatnonzero(mine | (cst < kc)):
+                sel[cst[j]:cst[j] + csz[j]] = 1
+            size = int(csz[mine].sum())
+            if size > _MAX_CLUSTER:
+                return bad
+            T, Q, *_, info = scipy.linalg.lapack.dtrsen(sel, T, Q, job="N")
+            if info != 0:
+                return bad
+            groups.append((kc, size))
+            if len(groups) > _MAX_GROUPS:
+                return bad
+            kc += size
+        Bt, Ct = Q.T @ Bt, Ct @ Q
     with np.errstate(all="ignore"):
-        lam, W = scipy.linalg.eig(T, check_finite=False)
+        lam, W = scipy.linalg.eig(T[kc:, kc:], check_finite=False)
     first = lam.imag > 0  # LAPACK: a pair is (a + ib, a − ib), eigenvectors v, conj(v)
     real = lam.imag == 0
     i = np.flatnonzero(first)
     r = np.flatnonzero(real)
-    bad = (np.array([]), np.array([]), np.array([]), np.zeros((p * m, 0)), np.array(np.inf))
-    if r.size + 2 * i.size != n or not np.isfinite(W).all():
+    if r.size + 2 * i.size != n - kc or not np.isfinite(W).all():
         return bad
-    V = np.concatenate([W[:, r].real, W[:, i].real, W[:, i].imag], axis=1)
+    V = np.zeros((n, n))
+    V[kc:, kc:] = np.concatenate([W[:, r].real, W[:, i].real, W[:, i].imag], axis=1)
+    if kc:
+        # the clusters' invariant subspaces: [X; I] with T11 X − X T22 = −T12 per cluster
+        for o, b in groups:
+            V[o:o + b, o:o + b] = np.eye(b)
+            if o:
+                X, scale, info = scipy.linalg.lapack.dtrsyl(T[:o, :o], T[o:o + b, o:o + b],
+                                                            -T[:o, o:o + b], isgn=-1)
+                if info != 0 or not scale > 0:
+                    return bad
+                V[:o, o:o + b] = X / scale
+        # the other eigenvectors, from those of the trailing block:
+        # [(λ I − T11)⁻¹ T12 v; v] (λ is away from every cluster), all λ at once
+        if n > kc:
+            nr_ = r.size
+            idx = np.concatenate([r, i])
+            lc = lam[idx]
+            rhs = (T[:kc, kc:] @ W[:, idx]).T[:, :, None]
+            Xc = np.linalg.solve(lc[:, None, None] * np.eye(kc) - T[:kc, :kc][None], rhs)[..., 0].T
+            V[:kc, kc:] = np.concatenate([Xc[:, :nr_].real, Xc[:, nr_:].real,
+                                          Xc[:, nr_:].imag], axis=1)
+    if not np.isfinite(V).all():
+        return bad
     lu, piv, info = scipy.linalg.lapack.dgetrf(V)
     if info != 0:
         return bad
@@ -802,12 +903,18 @@ def _modal_form(ss: StateSpaceData) -> tuple[np.ndarray, ...]:
     Bh, _ = scipy.linalg.lapack.dgetrs(lu, piv, Bt)
     Ch = Ct @ V
     nr, npair = r.size, i.size
-    cr, br = Ch[:, :nr].T[:, :, None], Bh[:nr][:, None, :]
-    cx, bx = Ch[:, nr:nr + npair].T[:, :, None], Bh[nr:nr + npair][:, None, :]
-    cy, by = Ch[:, nr + npair:].T[:, :, None], Bh[nr + npair:][:, None, :]
-    K = np.concatenate([cr * br, cx * bx + cy * by, cx * by - cy * bx]).reshape(n, p * m)
+    o = kc
+    cr, br = Ch[:, o:o + nr].T[:, :, None], Bh[o:o + nr][:, None, :]
+    o += nr
+    cx, bx = Ch[:, o:o + npair].T[:, :, None], Bh[o:o + npair][:, None, :]
+    cy, by = Ch[:, o + npair:].T[:, :, None], Bh[o + npair:][:, None, :]
+    K = np.concatenate([cr * br, cx * bx + cy * by, cx * by - cy * bx]).reshape(n - kc, p * m)
+    D = np.zeros((kc, kc))
+    for o, b in groups:
+        D[o:o + b, o:o + b] = T[o:o + b, o:o + b]
     return (lam[r].real, lam[i].real, lam[i].imag, np.ascontiguousarray(K.T),
-            np.array(1.0 / float(rc)))
+            np.array(1.0 / float(rc)), D, np.ascontiguousarray(Ch[:, :kc]),
+            np.ascontiguousarray(Bh[:kc]))
 
 
 def _modal_ok(ss: StateSpaceData, n_points: int) -> bool:
@@ -826,7 +933,7 @@ def _modal_response(ss: StateSpaceData, s: np.ndarray) -> np.ndarray:
     weights ``W`` = 1/(s − λ), (s − a)/((s − λ)(s − λ̄)), b/((s − λ)(s − λ̄)):
     O(n p m) per frequency instead of the back substitution's O(n² min(p, m)).
     """
-    lr, a, b, Kt, _ = _cached_form("modal", ss, _modal_form)
+    lr, a, b, Kt, _, D, ChD, BhD = _cached_form("modal", ss, _modal_form)
     nr, npair = lr.size, a.size
     n = nr + 2 * npair
     p, m = ss.n_outputs, ss.n_inputs
@@ -844,7 +951,18 @@ def _modal_response(ss: StateSpaceData, s: np.ndarray) -> np.ndarray:
         np.multiply(q, b[:, None], out=Wb)
         Wa *= q
         out[:, lo:lo + sc.size] = _rmul(Kt, W)
-    return out.reshape(p, m, s.size)
+    out = out.reshape(p, m, s.size)
+    # the clusters: a small dense solve per cluster and frequency (D is block diagonal)
+    o, kc = 0, D.shape[0]
+    while o < kc:
+        e = o + 1
+        while e < kc and D[o:e, e:].any() | D[e:, o:e].any():
+            e += 1
+        M = s[:, None, None] * np.eye(e - o) - D[None, o:e, o:e]
+        X = np.linalg.solve(M, np.broadcast_to(BhD[o:e].astype(complex), (s.size, e - o, m)))
+        out += np.einsum("pk,Nkm->pmN", ChD[:, o:e], X)
+        o = e
+    return out
 
 
 def _hessenberg_form(ss: StateSpaceData) -> tuple[np.ndarray, ...]:
