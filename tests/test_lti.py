@@ -11,7 +11,6 @@ import math
 import control
 import numpy as np
 import pytest
-import scipy.linalg
 import scipy.signal
 from hypothesis import given, settings
 from hypothesis import strategies as st
@@ -401,27 +400,26 @@ def test_modal_engine_pole_on_the_grid_and_few_points() -> None:
     assert lti._engine(big, "auto", 1) == "schur"
 
 
-@pytest.mark.parametrize("copies, extra", [(3, 0), (2, 7)])
-def test_modal_engine_keeps_repeated_eigenvalues_together(copies: int, extra: int) -> None:
-    # identical blocks (actuators, Padé blocks) give exactly repeated eigenvalues, whose
-    # eigenvectors in a Schur basis are ill-determined; the modal form keeps each cluster as
-    # one diagonal block and stays as accurate as the Schur engine
+@pytest.mark.parametrize("order", [2, 4])
+def test_modal_engine_keeps_repeated_eigenvalues_together(order: int) -> None:
+    # the lateral loop's identical actuators and Padé blocks give exactly repeated
+    # eigenvalues, whose eigenvectors in a Schur basis are ill-determined (κ₁ ~ 1e13); the
+    # modal form keeps each cluster as one block (back substitution) and stays as accurate
+    # as the Schur engine
+    import aeroftc
     from aeroftc import lti
 
-    np.random.seed(4)  # noqa: NPY002 - control.rss uses the global generator
-    g = as_state_space(control.rss(6, 1, 1))
-    A = scipy.linalg.block_diag(*([g.A] * copies), *([np.diag(-np.arange(1.0, extra + 1))]
-                                                     if extra else []))
-    n = A.shape[0]
-    rng = np.random.default_rng(1)
-    Q, _ = np.linalg.qr(rng.normal(size=(n, n)))
-    ss = StateSpaceData(Q @ A @ Q.T, rng.normal(size=(n, 3)), rng.normal(size=(2, n)),
-                        np.zeros((2, 3)))
+    ss = aeroftc.lateral_example().state_space(pade_order=order)
+    T, Bt, Ct, _ = lti._schur_cached(ss)
+    plain = lti._modal_terms(T, Bt, Ct, np.full(lti._diagonal_blocks(T)[0].size, -1))
+    limit = lti._MODAL_COND_PER_STATE * ss.n_states
+    assert float(plain[4]) > limit
     w = np.concatenate([[0.0], np.logspace(-2, 3, 200)])
-    form = lti._modal_form(ss)
     assert lti._engine(ss, "auto", w.size) == "modal"
-    assert form[5].shape[0] >= 6 * copies  # every copy's eigenvalues clustered
+    form = lti._modal_form(ss)
+    assert float(form[4]) <= limit and form[5].shape[0] >= 2
     ref = _dense(ss, 1j * w)
     schur = frequency_response_array(ss, w, method="schur")
-    assert _normwise(frequency_response_array(ss, w), ref) <= max(2 * _normwise(schur, ref),
-                                                                  1e-14)
+    got = frequency_response_array(ss, w)
+    assert _normwise(got, ref) <= max(2 * _normwise(schur, ref), 1e-14)
+    assert _rel_err(got, ref) <= max(2 * _rel_err(schur, ref), 1e-13)

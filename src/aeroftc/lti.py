@@ -811,16 +811,17 @@ def _clusters(lam: np.ndarray, sizes: np.ndarray, nu: float) -> np.ndarray:
 def _modal_form(ss: StateSpaceData) -> tuple[np.ndarray, ...]:
     """Real block-modal form of the balanced Schur form, as the terms of the response.
 
-    ``T V = V M`` with ``M`` block diagonal.  Eigenvalues closer than ``_CLUSTER_RTOL``
-    (relative; at most ``_MAX_GROUPS`` clusters of ``_MAX_CLUSTER`` states) are first
-    brought together at the top of the Schur form (LAPACK ``dtrsen``, orthogonal) and
-    kept as one diagonal block ``D`` each, decoupled from the blocks above by a Sylvester
-    equation (``dtrsyl``).  Every other eigenvalue gets its eigenvector (``dgeev`` on the
-    trailing quasi-triangular block, extended to the clusters' rows by one solve): per
-    real eigenvalue ``λ`` the eigenvector; per complex pair ``a ± ib`` (b > 0) the real
-    and imaginary parts ``x, y`` of the unit eigenvector of ``a + ib``, so that
-    ``T [x y] = [x y] [[a, b], [−b, a]]`` (one scale for both columns keeps that block).
-    With ``Ĉ = C̃ V`` and ``B̂ = V⁻¹ B̃`` (real),
+    ``T V = V M`` with ``M`` block diagonal, first with every eigenvalue on its own.  If
+    that basis is too ill-conditioned for :func:`_modal_ok`, eigenvalues closer than
+    ``_CLUSTER_RTOL`` (relative; at most ``_MAX_GROUPS`` clusters of ``_MAX_CLUSTER``
+    states) are brought together at the top of the Schur form (LAPACK ``dtrsen``,
+    orthogonal) and kept as one diagonal block ``D`` each, decoupled from the blocks
+    above by a Sylvester equation (``dtrsyl``).  Every other eigenvalue gets its
+    eigenvector (``dgeev`` on the trailing quasi-triangular block, extended to the
+    clusters' rows by one solve): per real eigenvalue ``λ`` the eigenvector; per complex
+    pair ``a ± ib`` (b > 0) the real and imaginary parts ``x, y`` of the unit eigenvector
+    of ``a + ib``, so that ``T [x y] = [x y] [[a, b], [−b, a]]`` (one scale for both
+    columns keeps that block).  With ``Ĉ = C̃ V`` and ``B̂ = V⁻¹ B̃`` (real),
 
     ``C̃ (sI − T)⁻¹ B̃ = Ĉ_D (sI − D)⁻¹ B̂_D + Σ_real ĉ b̂ᵀ / (s − λ)
     + Σ_pairs [(s − a)(ĉ_x b̂_xᵀ + ĉ_y b̂_yᵀ) + b (ĉ_x b̂_yᵀ − ĉ_y b̂_xᵀ)] / ((s − λ)(s − λ̄))``.
@@ -832,12 +833,31 @@ def _modal_form(ss: StateSpaceData) -> tuple[np.ndarray, ...]:
     """
     T, Bt, Ct, _ = _schur_cached(ss)
     n = T.shape[0]
+    limit = _MODAL_COND_PER_STATE * max(n, 10)
+    st, sz, blam = _diagonal_blocks(T)
+    nu = float(np.abs(T).max()) if n else 0.0
+    best = _modal_terms(T, Bt, Ct, np.full(st.size, -1))
+    if best[4] <= limit:
+        return best
+    # 1: (nearly) repeated eigenvalues kept together
+    label = _clusters(blam, sz, nu)
+    if (label >= 0).any():
+        grouped = _modal_terms(T, Bt, Ct, label)
+        if grouped[4] <= limit:
+            return grouped
+        best = grouped if grouped[4] < best[4] else best
+    return best
+
+
+def _modal_terms(T: np.ndarray, Bt: np.ndarray, Ct: np.ndarray, label: np.ndarray
+                 ) -> tuple[np.ndarray, ...]:
+    """:func:`_modal_form` of ``(T, B̃, C̃)``, the diagonal blocks labelled ``≥ 0`` kept
+    together by label."""
+    n = T.shape[0]
     p, m = Ct.shape[0], Bt.shape[1]
     bad = (np.array([]), np.array([]), np.array([]), np.zeros((p * m, 0)), np.array(np.inf),
            np.zeros((0, 0)), np.zeros((p, 0)), np.zeros((0, m)))
-    nu = float(np.abs(T).max()) if n else 0.0
     st, sz, blam = _diagonal_blocks(T)
-    label = _clusters(blam, sz, nu)
     kc = 0  # rows 0..kc-1: the clusters, each contiguous
     groups: list[tuple[int, int]] = []
     if (label >= 0).any():
@@ -952,16 +972,15 @@ def _modal_response(ss: StateSpaceData, s: np.ndarray) -> np.ndarray:
         Wa *= q
         out[:, lo:lo + sc.size] = _rmul(Kt, W)
     out = out.reshape(p, m, s.size)
-    # the clusters: a small dense solve per cluster and frequency (D is block diagonal)
-    o, kc = 0, D.shape[0]
-    while o < kc:
-        e = o + 1
-        while e < kc and D[o:e, e:].any() | D[e:, o:e].any():
-            e += 1
-        M = s[:, None, None] * np.eye(e - o) - D[None, o:e, o:e]
-        X = np.linalg.solve(M, np.broadcast_to(BhD[o:e].astype(complex), (s.size, e - o, m)))
-        out += np.einsum("pk,Nkm->pmN", ChD[:, o:e], X)
-        o = e
+    if D.size:
+        # the clusters: back substitution on their quasi-triangular block D, all s at once
+        kc = D.shape[0]
+        st, sz, _ = _diagonal_blocks(D)
+        blocks = list(zip(st.tolist(), sz.tolist(), strict=True))
+        X = np.empty((kc, m * s.size), dtype=complex)
+        X.reshape(kc, m, s.size)[:] = BhD[:, :, None]
+        _tri_solve(D, X, np.tile(s, m), blocks, 0, len(blocks))
+        out += _rmul(ChD, X).reshape(p, m, s.size)
     return out
 
 
