@@ -770,6 +770,7 @@ _MODAL_COND_PER_STATE = 100.0
 _CLUSTER_RTOL = 1e-3
 _MAX_CLUSTER = 24
 _MAX_GROUPS = 32
+_REPEATED_COND = 1e8
 
 
 def _diagonal_blocks(T: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -839,8 +840,10 @@ def _modal_form(ss: StateSpaceData) -> tuple[np.ndarray, ...]:
     best = _modal_terms(T, Bt, Ct, np.full(st.size, -1))
     if best[4] <= limit:
         return best
-    # 1: (nearly) repeated eigenvalues kept together
-    label = _clusters(blam, sz, nu)
+    # (nearly) repeated eigenvalues make the basis nearly singular (κ₁ ~ 1e13 for the
+    # lateral loop's identical actuators); keep them together.  A moderately ill-conditioned
+    # basis is non-normality that grouping by distance does not cure: not tried
+    label = _clusters(blam, sz, nu) if best[4] > _REPEATED_COND else np.full(st.size, -1)
     if (label >= 0).any():
         grouped = _modal_terms(T, Bt, Ct, label)
         if grouped[4] <= limit:
