@@ -7,9 +7,10 @@ arrays (static gains) and scalars into it; :func:`frequency_response_array`
 evaluates ``G(jω) = C (jωI − A)⁻¹ B + D`` (or ``G(e^{jωT₀})`` for a discrete
 system) for many frequencies at once.
 
-Two engines, both orthogonal-similarity based and free of eigen-decompositions
-(so defective or nearly-defective ``A`` — Jordan blocks, repeated integrators —
-is handled as accurately as any other matrix):
+Three engines.  Two are orthogonal-similarity based and free of eigen-decompositions
+(so defective or nearly-defective ``A`` — Jordan blocks, repeated integrators — is
+handled as accurately as any other matrix); the third uses eigenvectors only where their
+basis is well conditioned (checked):
 
 * ``method="schur"``: ``A`` is balanced (exact power-of-2 diagonal
   scaling) and reduced once to real Schur form ``T = Zᵀ A Z`` (LAPACK ``dgees``,
@@ -24,15 +25,17 @@ is handled as accurately as any other matrix):
   ``(sI − H) X = Qᵀ B`` by Gaussian elimination with partial pivoting,
   vectorised over frequency (backward stable, growth factor ≤ n).  Slower for
   large ``n`` (a Python-level loop over the n pivot steps, no BLAS-3).
-* ``method="auto"`` (default): Schur, unless the system is one where the Schur
-  route loses digits that a dense complex solve keeps — balancing that
-  unbalances ``B`` and ``C`` (a companion form with widely spread
-  coefficients, such as ``(s − ε)²(s + ε)``, ε = 1e-6: 5e-4 relative error),
-  or a near-defective eigenvalue cluster (a Jordan block seen through a
-  rotation) — then Hessenberg with iterative refinement in extended precision
-  (:func:`_refined_response`), exact for the given data to about double
-  precision.  The test is made once per system, on the cached Schur form
-  (:func:`_schur_fragile`).
+* ``method="auto"`` (default): Hessenberg with iterative refinement in extended
+  precision (:func:`_refined_response`) where the Schur route loses digits that a dense
+  complex solve keeps — balancing that unbalances ``B`` and ``C`` (a companion form with
+  widely spread coefficients, such as ``(s − ε)²(s + ε)``, ε = 1e-6: 5e-4 relative error),
+  or a near-defective eigenvalue cluster (a Jordan block seen through a rotation)
+  (:func:`_schur_fragile`).  Otherwise the modal engine (:func:`_modal_response`) where
+  the real eigenvector basis of the Schur form has ``κ₁(V) ≤ 100 max(n, 10)``
+  (:func:`_modal_form`, :func:`_modal_ok`): the response is a sum of precomputed rank-one
+  terms over the poles, one real × complex matrix product for all frequencies, O(n p m)
+  per frequency instead of the back substitution's O(n² min(p, m)).  Otherwise Schur.
+  The tests are made once per system, on the cached Schur form.
 
 Also here: exact zero-order-hold discretisation (with fractional input delays,
 the modified z-transform), Padé approximations of a delay in state space, and
@@ -394,13 +397,13 @@ def frequency_response_array(sys: object, omega: object, *, method: str = "auto"
         Frequencies in rad/s.
     method : {"auto", "schur", "hessenberg"}
         The engine (module docstring): blocked back substitution on the real
-        Schur form (fastest), vectorised Hessenberg elimination (Laub's
-        method), or ``"auto"`` (default): Schur unless the system has a
-        near-defective eigenvalue cluster or a balancing that unbalances
-        ``B`` and ``C``; there the Hessenberg solve refined in extended
-        precision keeps full accuracy.  Both reach
-        ~1e-12 relative agreement with python-control on well-conditioned
-        systems.
+        Schur form, vectorised Hessenberg elimination (Laub's method), or
+        ``"auto"`` (default): the Hessenberg solve refined in extended
+        precision where the system has a near-defective eigenvalue cluster or
+        a balancing that unbalances ``B`` and ``C``; else the modal engine
+        (a sum over the poles, fastest) where the eigenvector basis is well
+        conditioned; else Schur.  All reach ~1e-12 relative agreement with
+        python-control on well-conditioned systems.
 
     Returns
     -------
@@ -410,9 +413,10 @@ def frequency_response_array(sys: object, omega: object, *, method: str = "auto"
 
     Notes
     -----
-    When the system has fewer outputs than inputs the transposed (dual)
-    problem is solved instead.  Cost: one O(n³) reduction, then
-    O(n² N min(m, p)) — the same order as Laub's method, but in matrix products.
+    Cost: one O(n³) reduction, then O(n m p N) for the modal engine, or
+    O(n² N min(m, p)) for the Schur engine (the same order as Laub's method, but
+    in matrix products; it solves the dual problem when there are fewer outputs
+    than inputs).
 
     Examples
     --------
