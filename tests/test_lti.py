@@ -423,3 +423,22 @@ def test_modal_engine_keeps_repeated_eigenvalues_together(order: int) -> None:
     got = frequency_response_array(ss, w)
     assert _normwise(got, ref) <= max(2 * _normwise(schur, ref), 1e-14)
     assert _rel_err(got, ref) <= max(2 * _rel_err(schur, ref), 1e-13)
+
+
+def test_modal_terms_with_every_eigenvalue_in_one_cluster() -> None:
+    # two identical lightly damped pairs (-1 ± 2j twice): the grouped form has no
+    # eigenvectors left, only the cluster's block, and still gives the exact response
+    from aeroftc import lti
+
+    ss = StateSpaceData(np.kron(np.eye(2), [[-1.0, 2.0], [-2.0, -1.0]]),
+                        [[1.0, 0.0], [0.0, 1.0], [1.0, 1.0], [0.5, -1.0]],
+                        [[1.0, 2.0, 0.0, -1.0]], np.zeros((1, 2)))
+    T, Bt, Ct, _ = lti._schur_cached(ss)
+    st, sz, lam = lti._diagonal_blocks(T)
+    label = lti._clusters(lam, sz, float(np.abs(T).max()))
+    assert (label == label[0]).all() and label[0] >= 0
+    form = lti._modal_terms(T, Bt, Ct, label)
+    assert form[5].shape == (4, 4) and form[3].shape == (2, 0)
+    lti._FORM_CACHE[("modal", id(ss))] = ((ss.A, ss.B, ss.C), form)
+    s = 1j * np.array([0.5, 2.0, 3.0]) + 0.1
+    assert np.abs(lti._modal_response(ss, s) - _dense(ss, s)).max() < 1e-14

@@ -889,16 +889,19 @@ def _modal_terms(T: np.ndarray, Bt: np.ndarray, Ct: np.ndarray, label: np.ndarra
                 return bad
             kc += size
         Bt, Ct = Q.T @ Bt, Ct @ Q
-    with np.errstate(all="ignore"):
-        lam, W = scipy.linalg.eig(T[kc:, kc:], check_finite=False)
-    first = lam.imag > 0  # LAPACK: a pair is (a + ib, a − ib), eigenvectors v, conj(v)
-    real = lam.imag == 0
-    i = np.flatnonzero(first)
-    r = np.flatnonzero(real)
-    if r.size + 2 * i.size != n - kc or not np.isfinite(W).all():
+    # LAPACK dgeev: a pair a ± ib is stored at j, j+1 with vr[:, j] ± i vr[:, j+1] its
+    # (unit) eigenvectors
+    if kc < n:
+        wr, wi, _, vr, info = scipy.linalg.lapack.dgeev(T[kc:, kc:], compute_vl=0)
+    else:
+        wr, wi, vr, info = np.zeros(0), np.zeros(0), np.zeros((0, 0)), 0
+    lam = wr + 1j * wi
+    i = np.flatnonzero(wi > 0)
+    r = np.flatnonzero(wi == 0)
+    if info != 0 or r.size + 2 * i.size != n - kc or not np.isfinite(vr).all():
         return bad
     V = np.zeros((n, n))
-    V[kc:, kc:] = np.concatenate([W[:, r].real, W[:, i].real, W[:, i].imag], axis=1)
+    V[kc:, kc:] = np.concatenate([vr[:, r], vr[:, i], vr[:, i + 1]], axis=1)
     if kc:
         # the clusters' invariant subspaces: [X; I] with T11 X − X T22 = −T12 per cluster
         for o, b in groups:
@@ -915,7 +918,8 @@ def _modal_terms(T: np.ndarray, Bt: np.ndarray, Ct: np.ndarray, label: np.ndarra
             nr_ = r.size
             idx = np.concatenate([r, i])
             lc = lam[idx]
-            rhs = (T[:kc, kc:] @ W[:, idx]).T[:, :, None]
+            W = np.concatenate([vr[:, r], vr[:, i] + 1j * vr[:, i + 1]], axis=1)
+            rhs = (T[:kc, kc:] @ W).T[:, :, None]
             Xc = np.linalg.solve(lc[:, None, None] * np.eye(kc) - T[:kc, :kc][None], rhs)[..., 0].T
             V[:kc, kc:] = np.concatenate([Xc[:, :nr_].real, Xc[:, nr_:].real,
                                           Xc[:, nr_:].imag], axis=1)
