@@ -982,7 +982,7 @@ def _modal_response(ss: StateSpaceData, s: np.ndarray) -> np.ndarray:
         np.multiply(q, b[:, None], out=Wb)
         Wa *= q
         out[:, lo:lo + sc.size] = _rmul(Kt, W)
-    out = out.reshape(p, m, s.size)
+    G = out.reshape(p, m, s.size)
     if D.size:
         # the clusters: back substitution on their quasi-triangular block D, all s at once
         kc = D.shape[0]
@@ -991,8 +991,8 @@ def _modal_response(ss: StateSpaceData, s: np.ndarray) -> np.ndarray:
         X = np.empty((kc, m * s.size), dtype=complex)
         X.reshape(kc, m, s.size)[:] = BhD[:, :, None]
         _tri_solve(D, X, np.tile(s, m), blocks, 0, len(blocks))
-        out += _rmul(ChD, X).reshape(p, m, s.size)
-    return out
+        G += _rmul(ChD, X).reshape(p, m, s.size)
+    return G
 
 
 def _hessenberg_form(ss: StateSpaceData) -> tuple[np.ndarray, ...]:
