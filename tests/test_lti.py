@@ -369,7 +369,7 @@ def test_modal_engine_refused_for_ill_conditioned_eigenvectors() -> None:
     Q, _ = np.linalg.qr(rng.normal(size=(n, n)))
     ss = StateSpaceData(Q @ T @ Q.T, rng.normal(size=(n, 1)), rng.normal(size=(1, n)),
                         [[0.0]])
-    w = np.logspace(-2, 2, 20)
+    w = np.logspace(-2, 2, 50)  # enough points for the modal engine to be worth its setup
     assert float(lti._modal_form(ss)[4]) > lti._MODAL_COND_PER_STATE * n
     assert lti._engine(ss, "auto", w.size) == "schur"
     assert np.array_equal(frequency_response_array(ss, w),
@@ -388,16 +388,17 @@ def test_modal_engine_pole_on_the_grid_and_few_points() -> None:
     B = np.array([[1.0], [0.0], [1.0]])
     C = np.array([[1.0, 0.0, 1.0]])
     ss = StateSpaceData(A, B, C, [[0.0]])
-    w = np.array([1.0, 2.0, 3.0])
+    w = np.array([1.0, 2.0, 3.0] + np.linspace(4.0, 10.0, 20).tolist())
     assert lti._engine(ss, "auto", w.size) == "modal"
     g = frequency_response_array(ss, w)[0, 0]
-    s = 1j * w[[0, 2]]
-    assert np.allclose(g[[0, 2]], s / (s**2 + 4) + 1 / (s + 1), rtol=1e-14)
+    s = 1j * np.delete(w, 1)
+    assert np.allclose(np.delete(g, 1), s / (s**2 + 4) + 1 / (s + 1), rtol=1e-14)
     assert not abs(g[1]) < 1e12  # on the pole: inf, or as large as the rounding of ±2j allows
-    # one point on a large system: the O(n³) eigenvectors are not worth it
+    # few points on a large system: the O(n³) eigenvectors are not worth it
     np.random.seed(11)  # noqa: NPY002 - control.rss uses the global generator
     big = as_state_space(control.rss(80, 1, 1))
-    assert lti._engine(big, "auto", 1) == "schur"
+    assert lti._engine(big, "auto", 100) == "schur"
+    assert lti._engine(big, "auto", 1000) == "modal"
 
 
 @pytest.mark.parametrize("order", [2, 4])

@@ -951,9 +951,12 @@ def _modal_terms(T: np.ndarray, Bt: np.ndarray, Ct: np.ndarray, label: np.ndarra
 def _modal_ok(ss: StateSpaceData, n_points: int) -> bool:
     """Whether :func:`_modal_response` is used: enough points, well-conditioned eigenvectors."""
     n = ss.n_states
-    if n_points * min(ss.n_inputs, ss.n_outputs) < n // 4 and \
+    if n_points * min(ss.n_inputs, ss.n_outputs) < 4 * n and \
             ("modal", id(ss)) not in _FORM_CACHE:
-        return False  # the O(n³) eigenvector setup would cost more than it saves
+        # the O(n³) eigenvector setup would cost more than it saves: measured (one thread)
+        # Schur back substitution vs modal setup + response, one channel: equal at about
+        # 300 points for n = 50–100, 800 for n = 200, 1500 for n = 500
+        return False
     return bool(_cached_form("modal", ss, _modal_form)[4] <= _MODAL_COND_PER_STATE * max(n, 10))
 
 
