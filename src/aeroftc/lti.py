@@ -7,9 +7,10 @@ arrays (static gains) and scalars into it; :func:`frequency_response_array`
 evaluates ``G(jω) = C (jωI − A)⁻¹ B + D`` (or ``G(e^{jωT₀})`` for a discrete
 system) for many frequencies at once.
 
-Two engines, both orthogonal-similarity based and free of eigen-decompositions
-(so defective or nearly-defective ``A`` — Jordan blocks, repeated integrators —
-is handled as accurately as any other matrix):
+Three engines.  Two are orthogonal-similarity based and free of eigen-decompositions
+(so defective or nearly-defective ``A`` — Jordan blocks, repeated integrators — is
+handled as accurately as any other matrix); the third uses eigenvectors only where their
+basis is well conditioned (checked):
 
 * ``method="schur"``: ``A`` is balanced (exact power-of-2 diagonal
   scaling) and reduced once to real Schur form ``T = Zᵀ A Z`` (LAPACK ``dgees``,
@@ -24,15 +25,17 @@ is handled as accurately as any other matrix):
   ``(sI − H) X = Qᵀ B`` by Gaussian elimination with partial pivoting,
   vectorised over frequency (backward stable, growth factor ≤ n).  Slower for
   large ``n`` (a Python-level loop over the n pivot steps, no BLAS-3).
-* ``method="auto"`` (default): Schur, unless the system is one where the Schur
-  route loses digits that a dense complex solve keeps — balancing that
-  unbalances ``B`` and ``C`` (a companion form with widely spread
-  coefficients, such as ``(s − ε)²(s + ε)``, ε = 1e-6: 5e-4 relative error),
-  or a near-defective eigenvalue cluster (a Jordan block seen through a
-  rotation) — then Hessenberg with iterative refinement in extended precision
-  (:func:`_refined_response`), exact for the given data to about double
-  precision.  The test is made once per system, on the cached Schur form
-  (:func:`_schur_fragile`).
+* ``method="auto"`` (default): Hessenberg with iterative refinement in extended
+  precision (:func:`_refined_response`) where the Schur route loses digits that a dense
+  complex solve keeps — balancing that unbalances ``B`` and ``C`` (a companion form with
+  widely spread coefficients, such as ``(s − ε)²(s + ε)``, ε = 1e-6: 5e-4 relative error),
+  or a near-defective eigenvalue cluster (a Jordan block seen through a rotation)
+  (:func:`_schur_fragile`).  Otherwise the modal engine (:func:`_modal_response`) where
+  the real eigenvector basis of the Schur form has ``κ₁(V) ≤ 100 max(n, 10)``
+  (:func:`_modal_form`, :func:`_modal_ok`): the response is a sum of precomputed rank-one
+  terms over the poles, one real × complex matrix product for all frequencies, O(n p m)
+  per frequency instead of the back substitution's O(n² min(p, m)).  Otherwise Schur.
+  The tests are made once per system, on the cached Schur form.
 
 Also here: exact zero-order-hold discretisation (with fractional input delays,
 the modified z-transform), Padé approximations of a delay in state space, and
@@ -388,13 +391,13 @@ def frequency_response_array(sys: object, omega: object, *, method: str = "auto"
         Frequencies in rad/s.
     method : {"auto", "schur", "hessenberg"}
         The engine (module docstring): blocked back substitution on the real
-        Schur form (fastest), vectorised Hessenberg elimination (Laub's
-        method), or ``"auto"`` (default): Schur unless the system has a
-        near-defective eigenvalue cluster or a balancing that unbalances
-        ``B`` and ``C``; there the Hessenberg solve refined in extended
-        precision keeps full accuracy.  Both reach
-        ~1e-12 relative agreement with python-control on well-conditioned
-        systems.
+        Schur form, vectorised Hessenberg elimination (Laub's method), or
+        ``"auto"`` (default): the Hessenberg solve refined in extended
+        precision where the system has a near-defective eigenvalue cluster or
+        a balancing that unbalances ``B`` and ``C``; else the modal engine
+        (a sum over the poles, fastest) where the eigenvector basis is well
+        conditioned; else Schur.  All reach ~1e-12 relative agreement with
+        python-control on well-conditioned systems.
 
     Returns
     -------
@@ -404,9 +407,10 @@ def frequency_response_array(sys: object, omega: object, *, method: str = "auto"
 
     Notes
     -----
-    When the system has fewer outputs than inputs the transposed (dual)
-    problem is solved instead.  Cost: one O(n³) reduction, then
-    O(n² N min(m, p)) — the same order as Laub's method, but in matrix products.
+    Cost: one O(n³) reduction, then O(n m p N) for the modal engine, or
+    O(n² N min(m, p)) for the Schur engine (the same order as Laub's method, but
+    in matrix products; it solves the dual problem when there are fewer outputs
+    than inputs).
 
     Examples
     --------
@@ -457,7 +461,10 @@ def evaluate(sys: object, x: object, *, method: str = "auto") -> np.ndarray:
         if n == 1:
             out += (ss.C[:, 0][:, None, None] * ss.B[0, :][None, :, None]) / (s - ss.A[0, 0])
             return out
-        engine = _engine(ss, method)
+        engine = _engine(ss, method, s.size)
+        if engine == "modal":
+            out += _modal_response(ss, s)
+            return out
         if engine == "schur":
             out += _schur_response(ss, s)
             return out
@@ -638,14 +645,19 @@ def _schur_fragile(ss: StateSpaceData) -> str:
     return ""
 
 
-def _engine(ss: StateSpaceData, method: str) -> str:
-    """The engine for ``method``: ``"auto"`` is Schur unless :func:`_schur_fragile` objects."""
+def _engine(ss: StateSpaceData, method: str, n_points: int = 1000) -> str:
+    """The engine for ``method`` at ``n_points`` points.
+
+    ``"auto"`` is Hessenberg (refined) where :func:`_schur_fragile` objects, else modal
+    where :func:`_modal_ok` allows, else Schur.
+    """
     if method != "auto":
         return method
     if ss.n_states < 2:
         return "schur"
-    return "hessenberg" if _cached_form("fragile", ss, lambda s: (_schur_fragile(s),))[0] \
-        else "schur"
+    if _cached_form("fragile", ss, lambda s: (_schur_fragile(s),))[0]:
+        return "hessenberg"
+    return "modal" if _modal_ok(ss, n_points) else "schur"
 
 
 def _schur_cached(ss: StateSpaceData) -> tuple[np.ndarray, ...]:
@@ -739,6 +751,245 @@ def _schur_response(ss: StateSpaceData, s: np.ndarray) -> np.ndarray:
         _tri_solve(T, X, sv, blocks, 0, len(blocks))
         out[:, :, lo:lo + Nc] = _rmul(Lm, X).reshape(Lm.shape[0], r, Nc)
     return out.transpose(1, 0, 2) if dual else out
+
+
+#: the modal engine is used while the 1-norm condition number of the real eigenvector
+#: basis is at most this many times max(n, 10); beyond it the Schur back substitution is
+#: kept.  Measured on 12-state non-normal matrices (T = diag + γ·upper, rotated), the modal
+#: error is about 3e-17 κ₁ relative, within 10x of the Schur engine's up to κ₁ ≈ 1e3;
+#: random stable systems (control.rss) have κ₁ ≈ 10 n–40 n with errors equal to Schur's
+_MODAL_COND_PER_STATE = 100.0
+
+
+#: eigenvalues closer than this (relative) are kept together in one diagonal block of the
+#: modal form (identical actuators or Padé blocks give exactly repeated eigenvalues, whose
+#: eigenvectors in a Schur basis are ill-determined); clusters larger than _MAX_CLUSTER
+#: states leave the modal engine
+_CLUSTER_RTOL = 1e-3
+_MAX_CLUSTER = 24
+_MAX_GROUPS = 32
+_REPEATED_COND = 1e8
+
+
+def _diagonal_blocks(T: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Starts, sizes (1 or 2) and eigenvalue (imaginary part ≥ 0) of each diagonal block."""
+    n = T.shape[0]
+    sub = np.concatenate([np.diag(T, -1) != 0, [False]])
+    starts = []
+    k = 0
+    while k < n:
+        starts.append(k)
+        k += 2 if sub[k] else 1
+    st = np.array(starts, dtype=int)
+    sz = np.diff(np.append(st, n))
+    lam = _schur_eigenvalues(T)[st]
+    return st, sz, np.where(lam.imag < 0, lam.conj(), lam)
+
+
+def _clusters(lam: np.ndarray, sizes: np.ndarray, nu: float) -> np.ndarray:
+    """Cluster label per diagonal block (−1: alone), single linkage on relative distance.
+
+    A 2x2 block whose pair is closer than that to its own conjugate (a double real
+    eigenvalue split by round-off) is a cluster by itself.
+    """
+    nb = lam.size
+    d = np.abs(lam[:, None] - lam[None, :])
+    close = d <= _CLUSTER_RTOL * np.maximum(np.abs(lam)[:, None], np.abs(lam)[None, :]) \
+        + 1e-12 * nu
+    label = np.arange(nb)
+    for _ in range(nb):  # propagate the smallest label through the links
+        new = np.where(close, label[None, :], nb).min(axis=1)
+        if np.array_equal(new, label):
+            break
+        label = new
+    counts = np.bincount(label, minlength=nb)
+    self_pair = (sizes == 2) & (2 * np.abs(lam.imag) <= _CLUSTER_RTOL * np.abs(lam) + 1e-12 * nu)
+    return np.where((counts[label] > 1) | self_pair[label], label, -1)
+
+
+def _modal_form(ss: StateSpaceData) -> tuple[np.ndarray, ...]:
+    """Real block-modal form of the balanced Schur form, as the terms of the response.
+
+    ``T V = V M`` with ``M`` block diagonal, first with every eigenvalue on its own.  If
+    that basis is too ill-conditioned for :func:`_modal_ok`, eigenvalues closer than
+    ``_CLUSTER_RTOL`` (relative; at most ``_MAX_GROUPS`` clusters of ``_MAX_CLUSTER``
+    states) are brought together at the top of the Schur form (LAPACK ``dtrsen``,
+    orthogonal) and kept as one diagonal block ``D`` each, decoupled from the blocks
+    above by a Sylvester equation (``dtrsyl``).  Every other eigenvalue gets its
+    eigenvector (``dgeev`` on the trailing quasi-triangular block, extended to the
+    clusters' rows by one solve): per real eigenvalue ``λ`` the eigenvector; per complex
+    pair ``a ± ib`` (b > 0) the real and imaginary parts ``x, y`` of the unit eigenvector
+    of ``a + ib``, so that ``T [x y] = [x y] [[a, b], [−b, a]]`` (one scale for both
+    columns keeps that block).  With ``Ĉ = C̃ V`` and ``B̂ = V⁻¹ B̃`` (real),
+
+    ``C̃ (sI − T)⁻¹ B̃ = Ĉ_D (sI − D)⁻¹ B̂_D + Σ_real ĉ b̂ᵀ / (s − λ)
+    + Σ_pairs [(s − a)(ĉ_x b̂_xᵀ + ĉ_y b̂_yᵀ) + b (ĉ_x b̂_yᵀ − ĉ_y b̂_xᵀ)] / ((s − λ)(s − λ̄))``.
+
+    Returns the real eigenvalues, the pairs' ``a`` and ``b``, the terms' matrices stacked
+    as ``Kt`` (shape (p m, ·): real terms, then the pairs' ``(s − a)`` terms, then their
+    ``b`` terms), ``κ₁(V)`` (LAPACK ``dgecon`` estimate; ``inf`` if V is singular or not
+    finite, or a cluster too large), and the clusters' ``D``, ``Ĉ_D``, ``B̂_D``.
+    """
+    T, Bt, Ct, _ = _schur_cached(ss)
+    n = T.shape[0]
+    limit = _MODAL_COND_PER_STATE * max(n, 10)
+    st, sz, blam = _diagonal_blocks(T)
+    nu = float(np.abs(T).max()) if n else 0.0
+    best = _modal_terms(T, Bt, Ct, np.full(st.size, -1))
+    if best[4] <= limit:
+        return best
+    # (nearly) repeated eigenvalues make the basis nearly singular (κ₁ ~ 1e13 for the
+    # lateral loop's identical actuators); keep them together.  A moderately ill-conditioned
+    # basis is non-normality that grouping by distance does not cure: not tried
+    label = _clusters(blam, sz, nu) if best[4] > _REPEATED_COND else np.full(st.size, -1)
+    if (label >= 0).any():
+        grouped = _modal_terms(T, Bt, Ct, label)
+        if grouped[4] <= limit:
+            return grouped
+        best = grouped if grouped[4] < best[4] else best
+    return best
+
+
+def _modal_terms(T: np.ndarray, Bt: np.ndarray, Ct: np.ndarray, label: np.ndarray
+                 ) -> tuple[np.ndarray, ...]:
+    """:func:`_modal_form` of ``(T, B̃, C̃)``, the diagonal blocks labelled ``≥ 0`` kept
+    together by label."""
+    n = T.shape[0]
+    p, m = Ct.shape[0], Bt.shape[1]
+    bad = (np.array([]), np.array([]), np.array([]), np.zeros((p * m, 0)), np.array(np.inf),
+           np.zeros((0, 0)), np.zeros((p, 0)), np.zeros((0, m)))
+    st, sz, blam = _diagonal_blocks(T)
+    kc = 0  # rows 0..kc-1: the clusters, each contiguous
+    groups: list[tuple[int, int]] = []
+    if (label >= 0).any():
+        Q = np.eye(n)
+        T = T.copy()
+        for c in np.unique(label[label >= 0]):
+            cst, csz, clam = _diagonal_blocks(T)
+            # identify the cluster's blocks in the reordered T by their nearest original block
+            near = np.abs(clam[:, None] - blam[None, :]).argmin(axis=1)
+            sel = np.zeros(n, dtype=np.int32)
+            mine = label[near] == c
+            for j in np.flatnonzero(mine | (cst < kc)):
+                sel[cst[j]:cst[j] + csz[j]] = 1
+            size = int(csz[mine].sum())
+            if size > _MAX_CLUSTER:
+                return bad
+            T, Q, *_, info = scipy.linalg.lapack.dtrsen(sel, T, Q, job="N")
+            if info != 0:
+                return bad
+            groups.append((kc, size))
+            if len(groups) > _MAX_GROUPS:
+                return bad
+            kc += size
+        Bt, Ct = Q.T @ Bt, Ct @ Q
+    # LAPACK dgeev: a pair a ± ib is stored at j, j+1 with vr[:, j] ± i vr[:, j+1] its
+    # (unit) eigenvectors
+    if kc < n:
+        wr, wi, _, vr, info = scipy.linalg.lapack.dgeev(T[kc:, kc:], compute_vl=0)
+    else:
+        wr, wi, vr, info = np.zeros(0), np.zeros(0), np.zeros((0, 0)), 0
+    lam = wr + 1j * wi
+    i = np.flatnonzero(wi > 0)
+    r = np.flatnonzero(wi == 0)
+    if info != 0 or r.size + 2 * i.size != n - kc or not np.isfinite(vr).all():
+        return bad
+    V = np.zeros((n, n))
+    V[kc:, kc:] = np.concatenate([vr[:, r], vr[:, i], vr[:, i + 1]], axis=1)
+    if kc:
+        # the clusters' invariant subspaces: [X; I] with T11 X − X T22 = −T12 per cluster
+        for o, b in groups:
+            V[o:o + b, o:o + b] = np.eye(b)
+            if o:
+                X, scale, info = scipy.linalg.lapack.dtrsyl(T[:o, :o], T[o:o + b, o:o + b],
+                                                            -T[:o, o:o + b], isgn=-1)
+                if info != 0 or not scale > 0:
+                    return bad
+                V[:o, o:o + b] = X / scale
+        # the other eigenvectors, from those of the trailing block:
+        # [(λ I − T11)⁻¹ T12 v; v] (λ is away from every cluster), all λ at once
+        if n > kc:
+            nr_ = r.size
+            idx = np.concatenate([r, i])
+            lc = lam[idx]
+            W = np.concatenate([vr[:, r], vr[:, i] + 1j * vr[:, i + 1]], axis=1)
+            rhs = (T[:kc, kc:] @ W).T[:, :, None]
+            Xc = np.linalg.solve(lc[:, None, None] * np.eye(kc) - T[:kc, :kc][None], rhs)[..., 0].T
+            V[:kc, kc:] = np.concatenate([Xc[:, :nr_].real, Xc[:, nr_:].real,
+                                          Xc[:, nr_:].imag], axis=1)
+    if not np.isfinite(V).all():
+        return bad
+    lu, piv, info = scipy.linalg.lapack.dgetrf(V)
+    if info != 0:
+        return bad
+    rc, _ = scipy.linalg.lapack.dgecon(lu, float(np.abs(V).sum(axis=0).max()), norm="1")
+    if not rc > 0:
+        return bad
+    Bh, _ = scipy.linalg.lapack.dgetrs(lu, piv, Bt)
+    Ch = Ct @ V
+    nr, npair = r.size, i.size
+    o = kc
+    cr, br = Ch[:, o:o + nr].T[:, :, None], Bh[o:o + nr][:, None, :]
+    o += nr
+    cx, bx = Ch[:, o:o + npair].T[:, :, None], Bh[o:o + npair][:, None, :]
+    cy, by = Ch[:, o + npair:].T[:, :, None], Bh[o + npair:][:, None, :]
+    K = np.concatenate([cr * br, cx * bx + cy * by, cx * by - cy * bx]).reshape(n - kc, p * m)
+    D = np.zeros((kc, kc))
+    for o, b in groups:
+        D[o:o + b, o:o + b] = T[o:o + b, o:o + b]
+    return (lam[r].real, lam[i].real, lam[i].imag, np.ascontiguousarray(K.T),
+            np.array(1.0 / float(rc)), D, np.ascontiguousarray(Ch[:, :kc]),
+            np.ascontiguousarray(Bh[:kc]))
+
+
+def _modal_ok(ss: StateSpaceData, n_points: int) -> bool:
+    """Whether :func:`_modal_response` is used: enough points, well-conditioned eigenvectors."""
+    n = ss.n_states
+    if n_points * min(ss.n_inputs, ss.n_outputs) < 4 * n and \
+            ("modal", id(ss)) not in _FORM_CACHE:
+        # the O(n³) eigenvector setup would cost more than it saves: measured (one thread)
+        # Schur back substitution vs modal setup + response, one channel: equal at about
+        # 300 points for n = 50–100, 800 for n = 200, 1500 for n = 500
+        return False
+    return bool(_cached_form("modal", ss, _modal_form)[4] <= _MODAL_COND_PER_STATE * max(n, 10))
+
+
+def _modal_response(ss: StateSpaceData, s: np.ndarray) -> np.ndarray:
+    """``C̃ (sI − T)⁻¹ B̃`` for all s from the real modal form (:func:`_modal_form`).
+
+    One real-times-complex matrix product ``Kt (p m × n) · W (n × N)`` with the
+    weights ``W`` = 1/(s − λ), (s − a)/((s − λ)(s − λ̄)), b/((s − λ)(s − λ̄)):
+    O(n p m) per frequency instead of the back substitution's O(n² min(p, m)).
+    """
+    lr, a, b, Kt, _, D, ChD, BhD = _cached_form("modal", ss, _modal_form)
+    nr, npair = lr.size, a.size
+    n = nr + 2 * npair
+    p, m = ss.n_outputs, ss.n_inputs
+    out = np.empty((p * m, s.size), dtype=complex)
+    chunk = max(1, int(_X_ENTRIES // max(1, n)))
+    for lo in range(0, s.size, chunk):
+        sc = s[lo:lo + chunk]
+        W = np.empty((n, sc.size), dtype=complex)
+        Wr, Wa, Wb = W[:nr], W[nr:nr + npair], W[nr + npair:]
+        np.subtract(sc[None, :], lr[:, None], out=Wr)
+        np.reciprocal(Wr, out=Wr)
+        np.subtract(sc[None, :], a[:, None], out=Wa)          # u = s − a
+        q = (Wa - 1j * b[:, None]) * (Wa + 1j * b[:, None])  # (s − λ)(s − λ̄), no cancellation
+        np.reciprocal(q, out=q)
+        np.multiply(q, b[:, None], out=Wb)
+        Wa *= q
+        out[:, lo:lo + sc.size] = _rmul(Kt, W)
+    G = out.reshape(p, m, s.size)
+    if D.size:
+        # the clusters: back substitution on their quasi-triangular block D, all s at once
+        kc = D.shape[0]
+        st, sz, _ = _diagonal_blocks(D)
+        blocks = list(zip(st.tolist(), sz.tolist(), strict=True))
+        X = np.empty((kc, m * s.size), dtype=complex)
+        X.reshape(kc, m, s.size)[:] = BhD[:, :, None]
+        _tri_solve(D, X, np.tile(s, m), blocks, 0, len(blocks))
+        G += _rmul(ChD, X).reshape(p, m, s.size)
+    return G
 
 
 def _hessenberg_form(ss: StateSpaceData) -> tuple[np.ndarray, ...]:
