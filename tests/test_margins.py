@@ -338,8 +338,9 @@ def test_disk_margin_at_infinity_with_a_delay() -> None:
 
 def test_mu_lower_bound_of_a_subnormal_matrix_is_finite_and_warns_nothing() -> None:
     # found by hypothesis: the largest eigenvalue 2.2e-309j is subnormal, 1/λ overflows
-    M = np.array([[0, 0], [0, 2.225073858507203e-309j]])
-    b = mu_bounds(M)
-    assert b.lower[0] == pytest.approx(2.225073858507203e-309, rel=1e-12)
-    assert b.upper[0] >= b.lower[0]
-    assert not np.all(np.isfinite(b.perturbation[0]))   # no representable destabilising size
+    for tiny in (2.225073858507203e-309j, 2.225073858507203e-309):
+        M = np.array([[0, 0], [0, tiny]])
+        b = mu_bounds(M)
+        assert b.lower[0] == pytest.approx(2.225073858507203e-309, rel=1e-12)
+        assert b.upper[0] >= b.lower[0]
+        assert np.all(np.isinf(b.perturbation[0]))   # no representable destabilising size

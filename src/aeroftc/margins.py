@@ -282,8 +282,11 @@ def _lower(Mw: np.ndarray, d: np.ndarray) -> tuple[float, np.ndarray]:
     r, lam, q, _ = best
     if r == 0:
         return 0.0, np.full(k, np.inf + 0j)
-    with np.errstate(over="ignore"):   # |λ| subnormal: 1/|λ| is not a float, the size is inf
-        return r, q / lam
+    with np.errstate(over="ignore", invalid="ignore"):
+        pert = q / lam
+    if not np.all(np.isfinite(pert)):  # |λ| subnormal: the size 1/|λ| is not a float
+        pert = np.full(k, np.inf + 0j)
+    return r, pert
 
 
 def _check_square_stack(M: object) -> np.ndarray:

@@ -1086,7 +1086,7 @@ def _run_open(model: Aircraft, plant: _Plant, cases: list[_Case], time: np.ndarr
             Kw[s][g] = Sw[:staged, s]
             kd = Kd[s]
             if kd is not None:
-                kd[g] = Sd[:staged, s]  # type: ignore[index]
+                kd[g] = Sd[:staged, s]  # type: ignore[index]  # Sd is set whenever deflections are kept
         for u in range(U):
             Kc[u][g] = Sp[:staged, u]
         done += staged
@@ -1180,7 +1180,7 @@ def _run_open(model: Aircraft, plant: _Plant, cases: list[_Case], time: np.ndarr
     uses = tally.uses(time, surfaces, dt)
     fb = np.zeros((nk, n))
     tk = time[kept]
-    out: list[SimulationResult] = [None] * S  # type: ignore[list-item]
+    out: list[SimulationResult] = [None] * S  # type: ignore[list-item]  # every slot is filled below
     for s, c in enumerate(cases):
         pil, kd = Kc[int(cid[s])], Kd[s]
         out[perm[s]] = _finish(model, c, {"x": Kx[s], "pilot": pil, "fb": fb,
