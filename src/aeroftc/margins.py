@@ -874,18 +874,7 @@ def disk_margins(
     k = len(chans)
     stable = is_stable(loop, "poles")      # the shared classification: marginal is not stable
     build = _MBuilder(loop, at, skew)
-    M = build(w)                                                      # (k, k, N)
-    bad = ~np.isfinite(M).all(axis=(0, 1))
-    if bad.any():
-        # an open-loop pole on the grid (e.g. a lightly damped or integrating mode): M itself
-        # is finite there (S → 0), so step off the pole by a relative 1e-7
-        w = w.copy()
-        w[bad] = np.where(w[bad] > 0, w[bad] * (1 + 1e-7), 1e-9)
-        M[:, :, bad] = build(w[bad])
-    if not np.isfinite(M).all():
-        bad = w[~np.isfinite(M).all(axis=(0, 1))]
-        raise LoopError(f"the loop's frequency response is not finite at ω = {bad[0]:g} rad/s "
-                        "(a pole on the grid); give omega avoiding it")
+    w, M = _response_on(build, w)                                     # (k, k, N)
     diag = np.abs(np.diagonal(M, axis1=0, axis2=1)).T                 # (k, N)
     with np.errstate(divide="ignore"):
         loop_alpha = np.where(diag > 0, 1.0 / np.where(diag > 0, diag, 1.0), np.inf)
@@ -903,20 +892,8 @@ def disk_margins(
                            loop_alpha=np.zeros_like(loop_alpha),
                            multiloop_alpha=np.zeros_like(multi_alpha), name=loop.name)
 
-    def M_at(x: float) -> np.ndarray:
-        return build(np.array([x]))[:, :, 0]
-
     # loop at a time: exact
-    lat_list = []
-    for c in range(k):
-        i = int(np.argmax(diag[c]))
-        w0 = float(w[i])
-        val = float(diag[c, i])
-        if do_refine:
-            w0, val = _refine(lambda x, c=c: float(abs(M_at(x)[c, c])), w, i, loop.dt)
-        mcc = M_at(w0)[c, c]
-        delta = np.array([1.0 / mcc if mcc != 0 else np.inf + 0j])
-        lat_list.append(_margin((chans[c],), val, val, w0, skew, delta, at))
+    lat_list = [_lat_margin(build, w, diag, c, chans, skew, at, do_refine) for c in range(k)]
 
     # multiloop: optimise the upper bound where the Osborne bound can hold the peak
     if k == 1:
@@ -933,9 +910,77 @@ def disk_margins(
                        multiloop_alpha=multi_alpha, name=loop.name)
 
 
+def _response_on(build: _MBuilder, w: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """``M`` on the grid ``w`` (k, k, N), stepping off open-loop poles that fall on it."""
+    M = build(w)
+    bad = ~np.isfinite(M).all(axis=(0, 1))
+    if bad.any():
+        # an open-loop pole on the grid (e.g. a lightly damped or integrating mode): M itself
+        # is finite there (S → 0), so step off the pole by a relative 1e-7
+        w = w.copy()
+        w[bad] = np.where(w[bad] > 0, w[bad] * (1 + 1e-7), 1e-9)
+        M[:, :, bad] = build(w[bad])
+    if not np.isfinite(M).all():
+        bad = w[~np.isfinite(M).all(axis=(0, 1))]
+        raise LoopError(f"the loop's frequency response is not finite at ω = {bad[0]:g} rad/s "
+                        "(a pole on the grid); give omega avoiding it")
+    return w, M
+
+
+def _lat_margin(build: _MBuilder, w: np.ndarray, diag: np.ndarray, c: int,
+                chans: tuple[str, ...], skew: float, at: str, do_refine: bool) -> DiskMargin:
+    """Channel ``c``'s loop-at-a-time disk margin: the peak of ``|M_cc|`` (exact)."""
+
+    def M_at(x: float) -> np.ndarray:
+        return build(np.array([x]))[:, :, 0]
+
+    i = int(np.argmax(diag[c]))
+    w0 = float(w[i])
+    val = float(diag[c, i])
+    if do_refine:
+        w0, val = _refine(lambda x: float(abs(M_at(x)[c, c])), w, i, build.loop.dt)
+    mcc = M_at(w0)[c, c]
+    delta = np.array([1.0 / mcc if mcc != 0 else np.inf + 0j])
+    return _margin((chans[c],), val, val, w0, skew, delta, at)
+
+
+def _one_channel_disk(loop: Loop, c: int) -> tuple[DiskMargin, DiskMargin]:
+    """``disk_margins(loop)``'s loop-at-a-time margin of channel ``c`` and its multiloop
+    margin (defaults: balanced, at the inputs, automatic grid), by the same code, without
+    what they do not need: the other channels' margins (each a scalar Brent search, only
+    computed when the multiloop margin reads them, for decoupled channels) and the
+    per-frequency Osborne bound ``multiloop_alpha``.  A loop of two channels or more."""
+    from .stability import is_stable
+
+    skew, at = 0.0, "input"
+    w = _default_grid(loop)
+    chans = tuple(loop.channel_names)
+    k = len(chans)
+    if k < 2:
+        raise LoopError(f"_one_channel_disk needs at least two channels, got {k}")
+    stable = is_stable(loop, "poles")
+    build = _MBuilder(loop, at, skew)
+    w, M = _response_on(build, w)
+    if not stable:
+        return _unstable_margin((chans[c],), skew, at), _unstable_margin(chans, skew, at)
+    diag = np.abs(np.diagonal(M, axis1=0, axis2=1)).T
+    dec = _decoupled(M)
+    need = {c} | set(np.flatnonzero(dec).tolist())
+    if int((~dec).sum()) == 1:
+        need |= set(np.flatnonzero(~dec).tolist())
+    # the multiloop margin reads only the channels in `need`; the others stay unset
+    lat_list: list[DiskMargin] = [
+        _lat_margin(build, w, diag, j, chans, skew, at, True) if j in need
+        else _unstable_margin((chans[j],), skew, at) for j in range(k)]
+    multi = _multiloop_reduced(build, w, M, True, chans, skew, at, lat_list)
+    lat_list, multi = _include_infinity(loop, build, lat_list, multi, chans, skew, at,
+                                        only=c)
+    return lat_list[c], multi
+
+
 def _include_infinity(loop: Loop, build: _MBuilder, lat_list: list[DiskMargin],
                       multi: DiskMargin, chans: tuple[str, ...], skew: float,
-                      at: str) -> tuple[list[DiskMargin], DiskMargin]:
+                      at: str, only: int | None = None) -> tuple[list[DiskMargin], DiskMargin]:
     """Take ω → ∞ into the supremum (continuous loops): ``M(j∞)`` from the feedthroughs.
 
     A peak approached only as ω → ∞ is otherwise missed by any finite grid (the margin
@@ -957,7 +1002,7 @@ def _include_infinity(loop: Loop, build: _MBuilder, lat_list: list[DiskMargin],
         return lat_list, multi
     out = list(lat_list)
     k = len(chans)
-    for c in range(k):
+    for c in range(k) if only is None else (only,):
         vals = np.abs(Mi[c, c])
         j = int(np.argmax(vals))
         v = float(vals[j])

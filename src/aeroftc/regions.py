@@ -2329,7 +2329,7 @@ def margin_dependence(loop: Any, channel: int | str = 0, other: int | str = 1,
     loop ``other`` (paper 2's conclusion; eqs. 7, 9–12).
 
     At each gain ``g`` of ``other`` the loop ``loop.with_gains(g, channels=other)`` is
-    analysed by :func:`aeroftc.stability.loop_margins` (classical margins of ``channel``
+    analysed as by :func:`aeroftc.stability.loop_margins` (classical margins of ``channel``
     broken alone) and :func:`aeroftc.margins.disk_margins` (the disk margin of
     ``channel`` alone and of all channels at once).
 
@@ -2363,8 +2363,8 @@ def margin_dependence(loop: Any, channel: int | str = 0, other: int | str = 1,
     [6.14, 6.79]
     """
     from .loop import Loop
-    from .margins import disk_margins
-    from .stability import loop_margins
+    from .margins import _one_channel_disk
+    from .stability import _one_channel_margins
 
     if not isinstance(loop, Loop):
         raise LoopError(f"margin_dependence needs an aeroftc.Loop, got {type(loop).__name__}")
@@ -2379,7 +2379,7 @@ def margin_dependence(loop: Any, channel: int | str = 0, other: int | str = 1,
     if gains is None:
         if isinstance(n, bool) or not isinstance(n, int | np.integer) or n < 2:
             raise LoopError(f"margin_dependence: n is {n!r}; expected an integer ≥ 2")
-        cm = loop_margins(loop)[ot]
+        cm = _one_channel_margins(loop, list(loop.channel_names).index(ot))
         top = 0.95 * cm.gain_margin if math.isfinite(cm.gain_margin) else 10.0
         g = np.linspace(max(0.1, 1.05 * cm.lower_gain_margin), top, int(n))
     else:
@@ -2388,14 +2388,13 @@ def margin_dependence(loop: Any, channel: int | str = 0, other: int | str = 1,
             raise LoopError(f"margin_dependence: gains must be positive finite numbers, got "
                             f"{g.tolist()}")
     cols: dict[str, list[float]] = {k: [] for k in MarginDependence._ARRAYS[1:-1]}
+    ich = list(loop.channel_names).index(ch)
     for gv in g:
         lp = loop.with_gains(float(gv), channels=ot)
-        lm = loop_margins(lp)
-        c = lm[ch]
-        dm = disk_margins(lp)
-        d1 = next(d for d in dm.loop_at_a_time if d.channels == (ch,))
-        ml = dm.multiloop
-        vals = {"stable": lm.stable, "gain_margin": c.gain_margin,
+        # what loop_margins(lp)[ch], .stable and disk_margins(lp) give, computed for `ch` only
+        c = _one_channel_margins(lp, ich)
+        d1, ml = _one_channel_disk(lp, ich)
+        vals = {"stable": c.stable, "gain_margin": c.gain_margin,
                 "gain_margin_frequency": c.gain_margin_frequency,
                 "lower_gain_margin": c.lower_gain_margin, "phase_margin_deg": c.phase_margin_deg,
                 "phase_margin_frequency": c.phase_margin_frequency,

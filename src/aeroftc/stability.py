@@ -1289,45 +1289,11 @@ def loop_margins(loop: Loop, omega: object = None) -> LoopMargins:
     w_auto = an.s[ax].imag
     user = None if omega is None else _user_omega(omega, loop)
     for i in range(m):
-        wp, lp, wg, lg = _crossings(loop, an, i)
-        wp, lp = _endpoint_crossings(loop, i, wp, lp)
-        with np.errstate(divide="ignore"):
-            gms = 1.0 / np.abs(lp)
-        # a factor within 1e-9 of 1 is the boundary itself (GM = 1: the loop is marginal)
-        up = gms >= 1.0 - _GM_TOL
-        dn = gms <= 1.0 + _GM_TOL
-        if up.any():
-            k = int(np.argmin(np.where(up, gms, np.inf)))
-            gm, gmw = float(gms[k]), float(wp[k])
-        else:
-            gm, gmw = math.inf, math.nan
-        if dn.any():
-            k = int(np.argmax(np.where(dn, gms, -np.inf)))
-            lgm, lgmw = float(gms[k]), float(wp[k])
-        else:
-            lgm, lgmw = 0.0, math.nan
-        pms = np.remainder(np.angle(lg, deg=True), 360.0) - 180.0
-        with np.errstate(divide="ignore", invalid="ignore"):
-            dms = np.where(wg > 0, np.radians(np.remainder(pms, 360.0)) / wg, np.inf)
-        if pms.size:
-            k = int(np.argmin(np.abs(pms)))
-            pm, pmw = float(pms[k]), float(wg[k])
-            k2 = int(np.argmin(dms))
-            dm, dmw = float(dms[k2]), float(wg[k2])
-        else:
-            pm = pmw = dm = dmw = math.nan
-            pm, dm = math.inf, math.inf
-        Pi, Ni, Zi, cls_i, w_i = _channel_count(an, i)
-        warnings += w_i
-        if cls_i.verdict == _st.MARGINAL:
-            warnings.append(f"channel {loop.channel_names[i]!r}: " + cls_i.reason())
-        l_inf = _l_infinity(loop, i)
-        if not cls_i.stable:
-            # margins of a loop already on or beyond the boundary: no delay is tolerated
-            dm, dmw = 0.0, math.nan
-        elif l_inf is not None and abs(l_inf) >= 1.0:
-            # |l(j∞)| >= 1: an extra delay of any size makes the loop neutral-type unstable
-            dm, dmw = 0.0, math.inf
+        cc = _channel_classical(loop, an, i)
+        wp, wg, gms, pms, dms = cc.wp, cc.wg, cc.gms, cc.pms, cc.dms
+        Pi, Ni, Zi, cls_i = cc.Pi, cc.Ni, cc.Zi, cc.cls
+        warnings += cc.warnings
+        l_inf = cc.l_inf
         sm = _stability_margin(loop, an, i, l_inf)
         if user is None:
             w_out = w_auto
@@ -1337,9 +1303,10 @@ def loop_margins(loop: Loop, omega: object = None) -> LoopMargins:
             resp = _l_at(loop, user, i)
             warnings += _missed_crossings(user, resp, wp, wg, loop.channel_names[i])
         chans.append(ChannelMargins(
-            channel=i, name=loop.channel_names[i], gain_margin=gm, gain_margin_frequency=gmw,
-            lower_gain_margin=lgm, lower_gain_margin_frequency=lgmw, phase_margin_deg=pm,
-            phase_margin_frequency=pmw, delay_margin_s=dm, delay_margin_frequency=dmw,
+            channel=i, name=loop.channel_names[i], gain_margin=cc.gm,
+            gain_margin_frequency=cc.gmw, lower_gain_margin=cc.lgm,
+            lower_gain_margin_frequency=cc.lgmw, phase_margin_deg=cc.pm,
+            phase_margin_frequency=cc.pmw, delay_margin_s=cc.dm, delay_margin_frequency=cc.dmw,
             stability_margin=sm, phase_crossings=_ro(wp), gain_margins=_ro(gms),
             gain_crossings=_ro(wg), phase_margins_deg=_ro(pms), delay_margins_s=_ro(dms),
             open_loop_unstable=Pi, encirclements=Ni, closed_loop_unstable=Zi,
@@ -1348,6 +1315,108 @@ def loop_margins(loop: Loop, omega: object = None) -> LoopMargins:
     total = _st.combine([c.classification for c in chans if c.classification is not None])
     return LoopMargins(channels=tuple(chans), stable=total.stable,
                        warnings=tuple(dict.fromkeys(warnings)), classification=total)
+
+
+@dataclass(frozen=True)
+class _Classical:
+    """One channel's classical margins without the stability margin (private: shared by
+    :func:`loop_margins` and :func:`_one_channel_margins`)."""
+
+    wp: np.ndarray
+    wg: np.ndarray
+    gms: np.ndarray
+    pms: np.ndarray
+    dms: np.ndarray
+    gm: float
+    gmw: float
+    lgm: float
+    lgmw: float
+    pm: float
+    pmw: float
+    dm: float
+    dmw: float
+    Pi: int
+    Ni: int
+    Zi: int
+    cls: Classification
+    warnings: list[str]
+    l_inf: complex | None
+
+
+def _channel_classical(loop: Loop, an: _Analysis, i: int) -> _Classical:
+    """Crossings, gain / phase / delay margins and the Nyquist count of channel ``i``."""
+    warnings: list[str] = []
+    wp, lp, wg, lg = _crossings(loop, an, i)
+    wp, lp = _endpoint_crossings(loop, i, wp, lp)
+    with np.errstate(divide="ignore"):
+        gms = 1.0 / np.abs(lp)
+    # a factor within 1e-9 of 1 is the boundary itself (GM = 1: the loop is marginal)
+    up = gms >= 1.0 - _GM_TOL
+    dn = gms <= 1.0 + _GM_TOL
+    if up.any():
+        k = int(np.argmin(np.where(up, gms, np.inf)))
+        gm, gmw = float(gms[k]), float(wp[k])
+    else:
+        gm, gmw = math.inf, math.nan
+    if dn.any():
+        k = int(np.argmax(np.where(dn, gms, -np.inf)))
+        lgm, lgmw = float(gms[k]), float(wp[k])
+    else:
+        lgm, lgmw = 0.0, math.nan
+    pms = np.remainder(np.angle(lg, deg=True), 360.0) - 180.0
+    with np.errstate(divide="ignore", invalid="ignore"):
+        dms = np.where(wg > 0, np.radians(np.remainder(pms, 360.0)) / wg, np.inf)
+    if pms.size:
+        k = int(np.argmin(np.abs(pms)))
+        pm, pmw = float(pms[k]), float(wg[k])
+        k2 = int(np.argmin(dms))
+        dm, dmw = float(dms[k2]), float(wg[k2])
+    else:
+        pm = pmw = dm = dmw = math.nan
+        pm, dm = math.inf, math.inf
+    Pi, Ni, Zi, cls_i, w_i = _channel_count(an, i)
+    warnings += w_i
+    if cls_i.verdict == _st.MARGINAL:
+        warnings.append(f"channel {loop.channel_names[i]!r}: " + cls_i.reason())
+    l_inf = _l_infinity(loop, i)
+    if not cls_i.stable:
+        # margins of a loop already on or beyond the boundary: no delay is tolerated
+        dm, dmw = 0.0, math.nan
+    elif l_inf is not None and abs(l_inf) >= 1.0:
+        # |l(j∞)| >= 1: an extra delay of any size makes the loop neutral-type unstable
+        dm, dmw = 0.0, math.inf
+    return _Classical(wp=wp, wg=wg, gms=gms, pms=pms, dms=dms, gm=gm, gmw=gmw, lgm=lgm,
+                      lgmw=lgmw, pm=pm, pmw=pmw, dm=dm, dmw=dmw, Pi=Pi, Ni=Ni, Zi=Zi,
+                      cls=cls_i, warnings=warnings, l_inf=l_inf)
+
+
+@dataclass(frozen=True)
+class _OneChannel:
+    """What :func:`aeroftc.regions.margin_dependence` reads of ``loop_margins(loop)``."""
+
+    gain_margin: float
+    gain_margin_frequency: float
+    lower_gain_margin: float
+    phase_margin_deg: float
+    phase_margin_frequency: float
+    delay_margin_s: float
+    stable: bool  # the loop's flag, LoopMargins.stable (every channel's count)
+
+
+def _one_channel_margins(loop: Loop, i: int) -> _OneChannel:
+    """``loop_margins(loop)[i]``'s classical margins and ``loop_margins(loop).stable``,
+    by the same code, without what they do not need: the other channels' crossings and
+    every channel's stability margin (a scalar Brent search per grid minimum)."""
+    _check_loop(loop)
+    an = _build_analysis(loop)
+    cc = _channel_classical(loop, an, i)
+    classes = [cc.cls if j == i else _channel_count(an, j)[3]
+               for j in range(loop.n_channels)]
+    total = _st.combine(classes)
+    return _OneChannel(gain_margin=cc.gm, gain_margin_frequency=cc.gmw,
+                       lower_gain_margin=cc.lgm, phase_margin_deg=cc.pm,
+                       phase_margin_frequency=cc.pmw, delay_margin_s=cc.dm,
+                       stable=total.stable)
 
 
 _GM_TOL = 1e-9
