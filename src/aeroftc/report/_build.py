@@ -268,8 +268,8 @@ def _build_sections(specs: list[SectionSpec], inp: DemoInput,
             if on_step:
                 _call_on_step(on_step, "start", spec, None)
             if k in theirs:
-                sec = got[0][theirs[k]]  # type: ignore[index]
-                pngs.update(got[2].get(theirs[k], {}))  # type: ignore[index]
+                sec = got[0][theirs[k]]  # type: ignore[index]  # theirs is non-empty only when got is set
+                pngs.update(got[2].get(theirs[k], {}))  # type: ignore[index]  # as above
             else:
                 sec = _build_one(spec, inp)
                 if draw:
