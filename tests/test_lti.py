@@ -376,7 +376,7 @@ def test_modal_engine_refused_for_ill_conditioned_eigenvectors() -> None:
                           frequency_response_array(ss, w, method="schur"))
     # what the guard prevents: the modal sum is far less accurate here
     truth = _mp_response(ss.A, ss.B, ss.C, 1j * w)  # 40 digits
-    modal = lti._modal_response(ss, 1j * w)[0, 0]
+    modal = lti._modal_response(ss, 1j * w)[0][0, 0]
     assert _rel_err(modal, truth) > 100 * _rel_err(frequency_response_array(ss, w)[0, 0], truth)
 
 
@@ -442,4 +442,22 @@ def test_modal_terms_with_every_eigenvalue_in_one_cluster() -> None:
     assert form[5].shape == (4, 4) and form[3].shape == (2, 0)
     lti._FORM_CACHE[("modal", id(ss))] = ((ss.A, ss.B, ss.C), form)
     s = 1j * np.array([0.5, 2.0, 3.0]) + 0.1
-    assert np.abs(lti._modal_response(ss, s) - _dense(ss, s)).max() < 1e-14
+    assert np.abs(lti._modal_response(ss, s)[0] - _dense(ss, s)).max() < 1e-14
+
+
+@pytest.mark.parametrize("n", [4, 6, 8])
+def test_auto_is_accurate_in_the_roll_off_of_a_strictly_proper_cascade(n: int) -> None:
+    # 1/((s+1)(s+2)...(s+n)): a well-conditioned eigenvector basis (κ₁ ≈ 7), but in the
+    # roll-off the modal terms decay like 1/s while their sum decays like 1/s^n; before the
+    # a-posteriori check the default engine was off by 1.4e3 (n = 6) and 8e9 (n = 8) relative
+    lam = np.arange(1.0, n + 1)
+    A = np.diag(-lam) + np.diag(np.ones(n - 1), -1)
+    B = np.zeros((n, 1))
+    B[0] = 1
+    C = np.zeros((1, n))
+    C[0, -1] = 1
+    ss = StateSpaceData(A, B, C, np.zeros((1, 1)))
+    w = np.logspace(-1, 4, 400)
+    truth = 1 / np.prod([1j * w + k for k in lam], axis=0)
+    g = frequency_response_array(ss, w)[0, 0]
+    assert np.max(np.abs(g - truth) / np.abs(truth)) < 1e-10

@@ -463,7 +463,16 @@ def evaluate(sys: object, x: object, *, method: str = "auto") -> np.ndarray:
             return out
         engine = _engine(ss, method, s.size)
         if engine == "modal":
-            out += _modal_response(ss, s)
+            G, size = _modal_response(ss, s)
+            out += G
+            # a-posteriori check: the sum over the poles loses about eps · Σ|terms| to
+            # cancellation (in the roll-off of a strictly proper system the terms decay like
+            # 1/s while their sum decays like 1/s^r); where that exceeds what the Schur
+            # engine guarantees, those points are solved by the Schur engine instead
+            scale = np.max(np.abs(out), axis=(0, 1))
+            bad = _MODAL_CANCEL * size > scale
+            if bad.any():
+                out[:, :, bad] = ss.D[:, :, None] + _schur_response(ss, s[bad])
             return out
         if engine == "schur":
             out += _schur_response(ss, s)
@@ -954,8 +963,18 @@ def _modal_ok(ss: StateSpaceData, n_points: int) -> bool:
     return bool(_cached_form("modal", ss, _modal_form)[4] <= _MODAL_COND_PER_STATE * max(n, 10))
 
 
-def _modal_response(ss: StateSpaceData, s: np.ndarray) -> np.ndarray:
-    """``C̃ (sI − T)⁻¹ B̃`` for all s from the real modal form (:func:`_modal_form`).
+#: :func:`evaluate` keeps the modal engine's value at a point while the sum over the poles
+#: can have lost at most ``eps · max|terms| ≤ _MODAL_RTOL · max|G|`` there to cancellation
+#: (the terms' sizes from one more real product ``|Kt|·|W|``; in the roll-off of a strictly
+#: proper system of relative degree r the terms decay like 1/s and their sum like 1/s^r).
+#: Elsewhere the Schur engine solves those points.
+_MODAL_RTOL = 1e-11
+_MODAL_CANCEL = float(np.finfo(float).eps) / _MODAL_RTOL
+
+
+def _modal_response(ss: StateSpaceData, s: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """``C̃ (sI − T)⁻¹ B̃`` for all s from the real modal form (:func:`_modal_form`), and at
+    each s the largest entry of ``|Kt|·|W|`` (the size of the terms that are summed).
 
     One real-times-complex matrix product ``Kt (p m × n) · W (n × N)`` with the
     weights ``W`` = 1/(s − λ), (s − a)/((s − λ)(s − λ̄)), b/((s − λ)(s − λ̄)):
@@ -966,6 +985,8 @@ def _modal_response(ss: StateSpaceData, s: np.ndarray) -> np.ndarray:
     n = nr + 2 * npair
     p, m = ss.n_outputs, ss.n_inputs
     out = np.empty((p * m, s.size), dtype=complex)
+    size = np.zeros(s.size)
+    Kabs = np.abs(Kt)
     chunk = max(1, int(_X_ENTRIES // max(1, n)))
     for lo in range(0, s.size, chunk):
         sc = s[lo:lo + chunk]
@@ -979,6 +1000,7 @@ def _modal_response(ss: StateSpaceData, s: np.ndarray) -> np.ndarray:
         np.multiply(q, b[:, None], out=Wb)
         Wa *= q
         out[:, lo:lo + sc.size] = _rmul(Kt, W)
+        size[lo:lo + sc.size] = np.max(Kabs @ np.abs(W), axis=0) if Kabs.size else 0.0
     G = out.reshape(p, m, s.size)
     if D.size:
         # the clusters: back substitution on their quasi-triangular block D, all s at once
@@ -989,7 +1011,7 @@ def _modal_response(ss: StateSpaceData, s: np.ndarray) -> np.ndarray:
         X.reshape(kc, m, s.size)[:] = BhD[:, :, None]
         _tri_solve(D, X, np.tile(s, m), blocks, 0, len(blocks))
         G += _rmul(ChD, X).reshape(p, m, s.size)
-    return G
+    return G, size
 
 
 def _hessenberg_form(ss: StateSpaceData) -> tuple[np.ndarray, ...]:
