@@ -227,3 +227,25 @@ def test_characteristic_polynomial_with_poles_spread_over_decades() -> None:
     reg = aeroftc.stability_region(loop, k1=(-1, 3), k2=(-1, 3), n=21)
     brute, _ = _brute(loop, reg)
     np.testing.assert_array_equal(reg.stable, brute)
+
+
+@pytest.mark.parametrize("scale", [1.0, 1e-4, 1e5])
+def test_a_rescaled_time_axis_gives_the_same_domain(scale: float,
+                                                    monkeypatch: pytest.MonkeyPatch) -> None:
+    # L(s·scale) = L₁(s): the same domain at every time scale.  The closed form set
+    # coefficients at round-off level to zero relative to the largest one, so at 1e-4 it lost
+    # c₀ (every node unstable) and at 1e5 the leading terms (found in review); the
+    # coefficients are now checked against the closed loop and the sweep decides instead
+    from aeroftc import regions
+
+    rng = np.random.default_rng(0)
+    B = rng.normal(size=(4, 2))
+    C0 = rng.normal(size=(2, 4))
+    A = np.diag([-1.0, -1.3, -1.7, -2.2]) * scale
+    loop = aeroftc.Loop(control.ss(A, B, C0 * scale, 0), np.eye(2))
+    fast = aeroftc.stability_region(loop, k1=(-1, 1), k2=(-1, 1), n=11)
+    monkeypatch.setattr(regions, "_TINY_STATES", 0)
+    sweep = aeroftc.stability_region(loop, k1=(-1, 1), k2=(-1, 1), n=11)
+    assert np.array_equal(fast.stable, sweep.stable)
+    assert sweep.stable.sum() == 121
+    assert fast.note.startswith("closed form") == (scale == 1.0)

@@ -1527,8 +1527,35 @@ def _common_roots(P: np.ndarray) -> int:
     return int(common.sum())
 
 
+def _tiny_reproduces(view: _LoopView, ch: tuple[int, int], P: np.ndarray, g1: np.ndarray,
+                     g2: np.ndarray) -> bool:
+    """Whether the closed-form coefficients ``P`` reproduce the closed loop.
+
+    At the grid's four corners and its centre, ``p(s; k)`` must have degree n and vanish
+    at the closed-loop eigenvalues to 1e-8 of the size of its terms (``Σ |cⱼ| |λ|ʲ``).  A
+    coefficient lost to round-off (the terms at round-off level are set to zero, which is
+    not relative to a coefficient's own scale: a loop whose poles are all far slower or
+    faster than 1 rad/s) fails this, and the frequency sweep decides instead.
+    """
+    n = P.shape[1] - 1
+    x = np.array([g1[0], g1[0], g1[-1], g1[-1], 0.5 * (g1[0] + g1[-1])])
+    y = np.array([g2[0], g2[-1], g2[0], g2[-1], 0.5 * (g2[0] + g2[-1])])
+    Acl, ok = _closed_loop_A(view, _full_gains(view, ch, x, y))
+    c = _poly_on(P, x, y)
+    powers = np.arange(n + 1)
+    for q in np.flatnonzero(ok).tolist():
+        cq = c[:, q]
+        if not np.all(np.isfinite(cq)) or cq[n] == 0:
+            return False
+        lam = np.linalg.eigvals(Acl[q])
+        V = lam[:, None] ** powers[None, :]
+        if np.any(np.abs(V @ cq) > 1e-8 * (np.abs(V) @ np.abs(cq))):
+            return False
+    return True
+
+
 def _tiny_region(view: _LoopView, ch: tuple[int, int], g1: np.ndarray, g2: np.ndarray,
-                 undamped: bool) -> dict[str, Any]:
+                 undamped: bool) -> dict[str, Any] | None:
     """The domain of a continuous loop with at most :data:`_TINY_STATES` states, in closed form.
 
     The closed-loop characteristic polynomial ``p(s; k)`` (:func:`_characteristic_coefficients`)
@@ -1541,12 +1568,15 @@ def _tiny_region(view: _LoopView, ch: tuple[int, int], g1: np.ndarray, g2: np.nd
     connected sets of nodes with one sign of ``p(0; k)``, of ``det(I + G D)``, of
     ``Δ_{n−1}`` and one verdict (``Δ_{n−1}`` vanishes also on a real pair ``±r``, inside
     the unstable set: that curve is no boundary, but it may split an unstable region in
-    two).  The mask is decided at every node, not one node per region.
+    two).  The mask is decided at every node, not one node per region.  ``None`` when
+    the coefficients do not reproduce the closed loop (:func:`_tiny_reproduces`).
     """
     n1, n2 = g1.size, g2.size
     lo1, lo2 = g1[0], g2[0]
     h1, h2 = (g1[-1] - lo1) / (n1 - 1), (g2[-1] - lo2) / (n2 - 1)
     P = _characteristic_coefficients(view, ch)
+    if not _tiny_reproduces(view, ch, P, g1, g2):
+        return None
     n = P.shape[1] - 1
     # the grid in blocks of rows (bounded memory, in cache): the verdict, and per node a
     # code of the signs that change only where a pole crosses the boundary
@@ -1698,6 +1728,10 @@ def stability_region(
     t0 = time.perf_counter()
     undamped = _pole_counts(view)[2]
     tiny = view.dt is None and not view.has_delay and 1 <= view.A.shape[0] <= _TINY_STATES
+    # a tiny plant: the characteristic polynomial in closed form, no frequency sweep (unless
+    # its coefficients do not reproduce the closed loop)
+    tr = _tiny_region(view, ch, g1, g2, undamped) if tiny else None
+    tiny = tr is not None
     pencil: Any = None
     if undamped and not tiny:
         if view.dt is not None or not view.has_delay:
@@ -1707,9 +1741,7 @@ def stability_region(
     sw: _Sweep | None = None
     K1: Any = None
     K2: Any = None
-    if tiny:
-        # a tiny plant: the characteristic polynomial in closed form, no frequency sweep
-        tr = _tiny_region(view, ch, g1, g2, undamped)
+    if tr is not None:
         stable, labels, reps = tr["stable"], tr["labels"], tr["reps"]
         region_stable, curves, pts = tr["region_stable"], tr["curves"], tr["pts"]
         omega, unresolved = tr["omega"], 0
