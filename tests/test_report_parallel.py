@@ -160,3 +160,23 @@ def test_a_repeated_section_id_is_built_twice(monkeypatch: pytest.MonkeyPatch,
     assert [s.id for s in rep.sections] == ["model", "spy", "reconfiguration", "front",
                                             "coverage", "sleepy", "spy"]
     assert [s.title for s in rep.sections if s.id == "spy"] == ["Spy", "Spy"]
+
+
+@pytest.mark.skipif(not hasattr(os, "fork"), reason="fork only")
+def test_a_hung_child_is_killed_after_its_timeout_and_reaped() -> None:
+    # the parent waited for the child with a blocking waitpid: a child stuck (e.g. on a lock
+    # inherited at the fork) hung the demo for ever (review); now it is killed and None
+    # tells the caller to build the child's sections itself
+    import time
+
+    from aeroftc.report import _build
+
+    pid = os.fork()
+    if pid == 0:  # pragma: no cover - the child
+        time.sleep(60)
+        os._exit(0)
+    t0 = time.perf_counter()
+    assert _build._child_result(pid, "/nonexistent", 0.3) is None
+    assert time.perf_counter() - t0 < 10
+    with pytest.raises(ChildProcessError):
+        os.waitpid(pid, os.WNOHANG)   # reaped: no zombie left

@@ -658,7 +658,7 @@ class _LoopView:
 
 
 def _view(loop: Any) -> _LoopView:
-    for attr in ("frequency_response", "state_space", "n_channels", "open_loop_poles"):
+    for attr in ("frequency_response_array", "state_space", "n_channels", "open_loop_poles"):
         if not hasattr(loop, attr):
             raise LoopError(f"stability_region: expected an aeroftc.Loop; got "
                             f"{type(loop).__name__} without .{attr}. Build one with "

@@ -218,13 +218,18 @@ def _build_sections(specs: list[SectionSpec], inp: DemoInput,
     order = sorted(range(len(specs)), key=lambda k: -float(specs[k].cost))
     pid, path, fd, queue = 0, "", -1, None
     got = None
+    t_fork = time.perf_counter()
     try:
         if _forks(specs):
             _shared_imports()
             fd, path = tempfile.mkstemp(prefix=".aeroftc-sections-", suffix=".pickle")
             queue = _Queue(len(order), fd)
             try:
-                pid = os.fork()
+                with warnings.catch_warnings():
+                    # Python ≥ 3.12 warns on fork in a process with other threads (BLAS
+                    # pools count); _forks already refused beside Python threads
+                    warnings.simplefilter("ignore", DeprecationWarning)
+                    pid = os.fork()
             except OSError:  # pragma: no cover - out of processes: build everything here
                 queue, pid = None, 0
             if pid == 0 and queue is not None:  # the child: build, send, leave, no cleanup
@@ -247,7 +252,10 @@ def _build_sections(specs: list[SectionSpec], inp: DemoInput,
                 pngs.update(_drawn(built[k]))
             if on_step:
                 _call_on_step(on_step, "done", spec, built[k])
-        got = _child_result(pid, path) if pid else None
+        # the child gets at least 5 minutes, or 4× what this process took for its share;
+        # past that it is killed and its sections are built here
+        got = _child_result(pid, path, max(300.0, 4.0 * (time.perf_counter() - t_fork))) \
+            if pid else None
         pid = 0
     finally:
         if pid:  # interrupted here (or an error): the child's work is not wanted
@@ -319,12 +327,15 @@ def _child_build(order: list[SectionSpec], queue: _Queue, inp: DemoInput, path: 
     os._exit(code)
 
 
-def _child_result(pid: int, path: str) -> tuple[dict[int, Section], list[tuple[Any, ...]],
-                                                dict[int, dict[str, bytes]]] | None:
-    """Wait for the child; its sections and PNGs (by index in the cost order) and warnings,
-    or None if it failed in any way."""
-    _, status = os.waitpid(pid, 0)
-    if not (os.WIFEXITED(status) and os.WEXITSTATUS(status) == 0):
+def _child_result(pid: int, path: str, timeout: float
+                  ) -> tuple[dict[int, Section], list[tuple[Any, ...]],
+                             dict[int, dict[str, bytes]]] | None:
+    """Wait for the child (at most ``timeout`` s, then it is killed); its sections and PNGs
+    (by index in the cost order) and warnings, or None if it failed in any way."""
+    try:
+        if not _face()._wait_child(pid, timeout):
+            return None
+    except ChildProcessError:  # SIGCHLD ignored by the caller: reaped already, status unknown
         return None
     try:
         with open(path, "rb") as f:
