@@ -282,3 +282,34 @@ def test_tally_in_blocks_equals_a_plain_loop(block: int) -> None:
             assert (u.max_demand_deg, u.min_demand_deg) == (dmax, dmin)
     assert any(u.intervals for row in uses for u in row)
     assert uses[1][1].intervals[-1][1] == time[-1]
+
+
+def test_batch_equals_an_independent_zoh_recursion_with_clipping() -> None:
+    """An independent reference (not aeroftc's engine): scipy.signal.lsim with a held input
+    (ZOH) of the clipped demand ``clip(H u)`` through ``B·diag(effectiveness)``, for a batch
+    big enough to take the step-by-step batched propagation, limits active."""
+    import scipy.signal
+
+    rng = np.random.default_rng(7)
+    lo, hi = (np.asarray(v, float) for v in AC.limits_deg)
+    eff = np.ones(8)
+    eff[list(AC.surfaces).index("stabilizer")] = 0.0
+    runs = []
+    for i in range(2 * sim._STEPWISE_FROM):
+        H = np.eye(8) + 0.4 * rng.standard_normal((8, 8))
+        runs.append(aeroftc.Scenario(_random_command(rng), failed="stabilizer", law=H,
+                                     x0=0.3 * rng.standard_normal(8), label=f"run {i}"))
+    batch = aeroftc.simulate_many(AC, runs, t_final=4.0)
+    clipped = 0
+    for r, res in zip(runs, batch, strict=True):
+        H = np.asarray(r.law)
+        demand = res.pilot_deg @ H.T
+        np.testing.assert_allclose(res.demand_deg, demand, rtol=0, atol=1e-12)
+        defl = np.clip(demand, lo, hi)
+        clipped += int(np.any(defl != demand))
+        np.testing.assert_allclose(res.deflection_deg, defl, rtol=0, atol=1e-12)
+        _, _, x = scipy.signal.lsim((AC.A, AC.B * eff, np.eye(8), np.zeros((8, 8))), defl,
+                                    res.time, X0=r.x0, interp=False)
+        scale = max(1.0, float(np.abs(x).max()))
+        np.testing.assert_allclose(res.states, x, rtol=0, atol=1e-9 * scale)
+    assert clipped >= 3                     # the limits did act in several runs
