@@ -270,3 +270,18 @@ def test_progress_per_chunk_without_a_law() -> None:
     calls = []
     cov = coverage(AC, 8, chunk_rows=40, progress=lambda d, t: calls.append((d, t)))
     assert calls == [(min(k + 40, 255), 255) for k in range(0, 255, 40)] and len(cov) == 255
+
+
+def test_closed_loop_arguments_are_refused_before_any_set_is_reconfigured() -> None:
+    # they were checked only after every failure set had been reconfigured (review)
+    calls: list[tuple[int, int]] = []
+    ac = aeroftc.airliner()
+    for kw in ({"controller": "not a controller"},
+               {"controller": aeroftc.airliner_controller(), "closed_loop": lambda *a: (True, 1)},
+               {"closed_loop": 3}):
+        with pytest.raises(aeroftc.AeroftcError):
+            aeroftc.coverage(ac, 2, progress=lambda d, t: calls.append((d, t)), **kw)
+    with pytest.raises(aeroftc.AeroftcError, match="bare B"):
+        aeroftc.coverage(ac.B, 2, progress=lambda d, t: calls.append((d, t)),
+                         controller=aeroftc.airliner_controller())
+    assert calls == []

@@ -655,6 +655,25 @@ def coverage(
     eps_lim = np.inf if eps_max is None else float(eps_max)
     env = resolve_envelope(envelope, surfaces, lims)
 
+    # the closed-loop arguments are checked before any failure set is reconfigured
+    if controller is not None:
+        if closed_loop is not None:
+            raise ReconfigurationError("give controller= or closed_loop=, not both "
+                                       "(controller=c is closed_loop=closed_loop_check(c))")
+        if not isinstance(controller, Controller):
+            raise type_error(ReconfigurationError)(
+                f"controller must be an aeroftc.Controller (e.g. aeroftc.airliner_controller()); "
+                f"got {type(controller).__name__}")
+    if controller is not None or closed_loop is not None:
+        if not isinstance(model, Aircraft):
+            how = "controller" if controller is not None else "closed_loop"
+            raise ReconfigurationError("a closed-loop check needs the aircraft's dynamics; pass "
+                                       f"an Aircraft, not a bare B, with {how}=")
+        if closed_loop is not None and not callable(closed_loop):
+            raise ReconfigurationError(
+                f"closed_loop must be a callable (model, H, effectiveness) -> (stable, "
+                f"disk_margin) (or pass controller=aeroftc.airliner_controller()); "
+                f"got {type(closed_loop).__name__}")
     S, p = _n_sets(n, kmax), min(m, n)
     limit = _memory_limit(max_memory)
     need = coverage_memory(S, m, n, limits=env is not None and lims is not None)
@@ -692,26 +711,11 @@ def coverage(
     stable = np.full(S, None, dtype=object)
     dmarg = np.full(S, np.nan)
     if controller is not None:
-        if closed_loop is not None:
-            raise ReconfigurationError("give controller= or closed_loop=, not both "
-                                       "(controller=c is closed_loop=closed_loop_check(c))")
-        if not isinstance(controller, Controller):
-            raise type_error(ReconfigurationError)(
-                f"controller must be an aeroftc.Controller (e.g. aeroftc.airliner_controller()); "
-                f"got {type(controller).__name__}")
         from .closed_loop import closed_loop_check  # here: the loop analysis costs ~0.3 s
 
         closed_loop = closed_loop_check(controller)
     if closed_loop is not None:
-        if not isinstance(model, Aircraft):
-            how = "controller" if controller is not None else "closed_loop"
-            raise ReconfigurationError("a closed-loop check needs the aircraft's dynamics; pass "
-                                       f"an Aircraft, not a bare B, with {how}=")
-        if not callable(closed_loop):
-            raise ReconfigurationError(
-                f"closed_loop must be a callable (model, H, effectiveness) -> (stable, "
-                f"disk_margin) (or pass controller=aeroftc.airliner_controller()); "
-                f"got {type(closed_loop).__name__}")
+        assert isinstance(model, Aircraft)  # checked above
         todo = np.flatnonzero(selected >= 0)
         for done, i in enumerate(todo, start=1):
             st, alpha = closed_loop(model, Hsel[i], (~mask[i]).astype(float))
