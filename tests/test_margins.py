@@ -344,3 +344,23 @@ def test_mu_lower_bound_of_a_subnormal_matrix_is_finite_and_warns_nothing() -> N
         assert b.lower[0] == pytest.approx(2.225073858507203e-309, rel=1e-12)
         assert b.upper[0] >= b.lower[0]
         assert np.all(np.isinf(b.perturbation[0]))   # no representable destabilising size
+
+
+def test_a_large_gain_margin_is_found_not_reported_infinite() -> None:
+    # 1/((s+1)...(s+6)): the phase crosses -180° at 1.61 rad/s where |L| = 1/2331; phase
+    # crossings were searched only where |L| >= 1e-3, so GM was reported inf (review).
+    # python-control's margin() is the independent reference.
+    n = 6
+    lam = np.arange(1.0, n + 1)
+    A = np.diag(-lam) + np.diag(np.ones(n - 1), -1)
+    B = np.zeros((n, 1))
+    B[0] = 1
+    C = np.zeros((1, n))
+    C[0, -1] = 1
+    plant = control.ss(A, B, C, 0)
+    gm_ref, _, wg_ref, _ = control.margin(plant)
+    from aeroftc.stability import loop_margins
+
+    m = loop_margins(Loop(plant, np.eye(1)))[0]
+    assert m.gain_margin == pytest.approx(float(gm_ref), rel=1e-9)
+    assert m.gain_margin_frequency == pytest.approx(float(wg_ref), rel=1e-9)

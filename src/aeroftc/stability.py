@@ -74,7 +74,10 @@ METHODS = ("poles", "return_difference", "loop_at_a_time", "characteristic_loci"
 
 _PHASE_STEP = 0.2  # rad: largest phase change of a monitored function between grid points
 _LOGMAG_STEP = 0.35  # largest change of ln|f| between grid points
-_L_FLOOR = 1e-3  # l_i is monitored (and its crossings searched) only where |l_i| >= this
+_L_FLOOR = 1e-3  # the grid is refined for l_i only where |l_i| >= this
+#: phase crossings of l_i are searched where |l_i| >= this (a gain margin up to 1e6, 120 dB;
+#: beyond, reported as inf): it was _L_FLOOR, so a loop with GM above 1000 (60 dB) had GM inf
+_L_CROSS_FLOOR = 1e-6
 _MAX_ROUNDS = 22  # refinement rounds (each halves the offending intervals)
 _MAX_POINTS = 400_000
 
@@ -1203,7 +1206,7 @@ def _crossings(loop: Loop, an: _Analysis, i: int) -> tuple[np.ndarray, np.ndarra
         ok = fin[:-1] & fin[1:] & extra
         return np.nonzero(ok & (np.sign(f[:-1]) * np.sign(f[1:]) < 0))[0]
 
-    big = np.abs(lv) >= _L_FLOOR
+    big = np.abs(lv) >= _L_CROSS_FLOOR
     neg = lv.real < 0
     kp = brackets(im, neg[:-1] & neg[1:] & (big[:-1] | big[1:]))
     kg = brackets(lm, np.ones(w.size - 1, dtype=bool))
@@ -1462,7 +1465,7 @@ def _endpoint_crossings(loop: Loop, i: int, wp: np.ndarray,
             ends.append((math.inf, li))
     add_w, add_l = [], []
     for w0, v in ends:
-        if not np.isfinite(v) or abs(v) < _L_FLOOR or v.real >= 0:
+        if not np.isfinite(v) or abs(v) < _L_CROSS_FLOOR or v.real >= 0:
             continue
         if abs(v.imag) > 1e-9 * abs(v):
             continue
