@@ -122,7 +122,7 @@ def test_internal_helpers_are_not_public() -> None:
 
 
 def test_report_face_is_its_all_and_the_replaceable_steps() -> None:
-    """``aeroftc.report`` holds its ``__all__`` and the three steps the build looks up there at
+    """``aeroftc.report`` holds its ``__all__`` and the four steps the build looks up there at
     run time (so that a test or a user can replace them) — no other helper re-exported."""
     import types
 

@@ -301,7 +301,7 @@ def test_rotated_jordan_block_as_accurate_as_a_dense_solve(size: int, lam: float
     assert np.max(np.abs(got - truth) / np.abs(truth)) <= max(err_dense, 1e-13)
 
 
-def test_repeated_poles_of_decoupled_blocks_stay_on_the_schur_engine() -> None:
+def test_repeated_poles_of_decoupled_blocks_stay_on_a_fast_engine_not_hessenberg() -> None:
     # identical actuators / Padé blocks give equal eigenvalues without any Jordan coupling:
     # no reason to leave the fast engine (the lateral loop has two of each)
     import aeroftc
@@ -393,7 +393,7 @@ def test_modal_engine_pole_on_the_grid_and_few_points() -> None:
     g = frequency_response_array(ss, w)[0, 0]
     s = 1j * np.delete(w, 1)
     assert np.allclose(np.delete(g, 1), s / (s**2 + 4) + 1 / (s + 1), rtol=1e-14)
-    assert not abs(g[1]) < 1e12  # on the pole: inf, or as large as the rounding of ±2j allows
+    assert not np.isnan(g[1]) and not abs(g[1]) < 1e12  # on the pole: inf, or as large as the rounding of ±2j allows
     # few points on a large system: the O(n³) eigenvectors are not worth it
     np.random.seed(11)  # noqa: NPY002 - control.rss uses the global generator
     big = as_state_space(control.rss(80, 1, 1))
