@@ -393,7 +393,8 @@ def test_modal_engine_pole_on_the_grid_and_few_points() -> None:
     g = frequency_response_array(ss, w)[0, 0]
     s = 1j * np.delete(w, 1)
     assert np.allclose(np.delete(g, 1), s / (s**2 + 4) + 1 / (s + 1), rtol=1e-14)
-    assert not np.isnan(g[1]) and not abs(g[1]) < 1e12  # on the pole: inf, or as large as the rounding of ±2j allows
+    # on the pole: inf, or as large as the rounding of ±2j allows (a NaN fails)
+    assert not np.isnan(g[1]) and not abs(g[1]) < 1e12
     # few points on a large system: the O(n³) eigenvectors are not worth it
     np.random.seed(11)  # noqa: NPY002 - control.rss uses the global generator
     big = as_state_space(control.rss(80, 1, 1))
