@@ -14,7 +14,7 @@ import math
 import control
 import numpy as np
 import pytest
-from hypothesis import given, settings
+from hypothesis import example, given, settings
 from hypothesis import strategies as st
 
 from aeroftc.errors import LoopError
@@ -142,7 +142,15 @@ def _brute_mu(M: np.ndarray, n: int) -> float:
     th = np.linspace(0, 2 * np.pi, n, endpoint=False)
     grids = np.meshgrid(*([th] * (k - 1)), indexing="ij")
     Q = np.exp(1j * np.stack([np.zeros_like(grids[0]), *grids], axis=-1)).reshape(-1, k)
-    return float(np.abs(np.linalg.eigvals(M[None] * Q[:, None, :])).max())
+    MQ = M[None] * Q[:, None, :]
+    if k == 2:
+        # closed form: λ = (a + d)/2 ± sqrt(((a − d)/2)² + bc) — LAPACK's eigenvalues of a
+        # nearly defective 2×2 are off by ~sqrt(eps) (M = [[1j, 7.8e-16j], [1, 1j]]: ρ computed
+        # 1.0000000211, exactly 1.0000000197, which made a correct upper bound look too low)
+        a, b, c, d = MQ[:, 0, 0], MQ[:, 0, 1], MQ[:, 1, 0], MQ[:, 1, 1]
+        r = np.sqrt(((a - d) / 2) ** 2 + b * c)
+        return float(np.maximum(np.abs((a + d) / 2 + r), np.abs((a + d) / 2 - r)).max())
+    return float(np.abs(np.linalg.eigvals(MQ)).max())
 
 
 complex_entries = st.tuples(st.floats(-3, 3), st.floats(-3, 3)).map(lambda z: complex(*z))
@@ -150,6 +158,7 @@ complex_entries = st.tuples(st.floats(-3, 3), st.floats(-3, 3)).map(lambda z: co
 
 @settings(max_examples=20, deadline=None)
 @given(st.lists(complex_entries, min_size=4, max_size=4))
+@example([1j, 7.8e-16j, 1, 1j])  # nearly defective: LAPACK's ρ is sqrt(eps) off
 def test_mu_2x2_equals_brute_force(vals) -> None:
     M = np.array(vals).reshape(2, 2)
     b = mu_bounds(M)
@@ -159,7 +168,7 @@ def test_mu_2x2_equals_brute_force(vals) -> None:
     assert b.upper[0] >= brute - 1e-9 * scale
     assert b.upper[0] <= brute + 2e-4 * scale      # k <= 3: the D-scaling bound is mu
     assert b.lower[0] >= brute - 2e-4 * scale
-    rho, sig = np.abs(np.linalg.eigvals(M)).max(), np.linalg.norm(M, 2)
+    rho, sig = _brute_mu(M, 1), np.linalg.norm(M, 2)   # ρ(M) in closed form
     assert rho - 1e-9 * scale <= b.upper[0] <= sig + 1e-9 * scale
     if b.lower[0] > 1e-6:
         D = np.diag(b.perturbation[0])

@@ -365,7 +365,14 @@ def mu_bounds(M: object) -> MuBounds:
     for i in range(N):
         up[i], d[i] = _scaled_upper(Mn[i], d[i])
         lo[i], pert[i] = _lower(Mn[i], d[i])
-    lo = np.minimum(lo, up)   # guard round-off: a lower bound never exceeds the upper
+    # guard round-off: a lower bound never exceeds the upper (the eigenvalues behind it are
+    # ~sqrt(eps) off for a nearly defective M·Q); the perturbation keeps |Δ| = 1/lower
+    over = (lo > up) & (up > 0)
+    if over.any():
+        with np.errstate(over="ignore", invalid="ignore"):
+            pert[over] *= (lo[over] / up[over])[:, None]
+        lo = np.where(over, up, lo)
+    lo = np.minimum(lo, up)
     return MuBounds(up, lo, d, pert)
 
 
