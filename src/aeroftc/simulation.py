@@ -698,7 +698,8 @@ def _buffer(work: dict[str, np.ndarray] | None, name: str, shape: tuple[int, ...
 def _run_group(model: Aircraft, plant: _Plant, cases: list[_Case], dt: float,
                N: int, work: dict[str, np.ndarray] | None = None,
                chunk: dict[str, np.ndarray] | None = None) -> list[dict[str, np.ndarray]]:
-    """Simulate scenarios sharing one discretisation, batched over the scenario axis.
+    """Simulate scenarios sharing one discretisation, batched over the scenario axis; every
+    case has a controller or an allocator (the open-loop ones run in :func:`_run_open`).
 
     With ``work`` the big arrays come from (and stay in) that dictionary: the returned
     arrays are then views that the next call overwrites, so the caller must copy what it
@@ -724,127 +725,99 @@ def _run_group(model: Aircraft, plant: _Plant, cases: list[_Case], dt: float,
     demand = _buffer(work, "demand", (S, N, n), zero=False)     # (all set)
     fb = _buffer(work, "fb", (S, N, n))
     rate_hit = _buffer(work, "rate_hit", (S, N, n), bool)
-    closed = any(c.law is not None for c in cases)
     use_alloc = any(c.allocator is not None for c in cases)
     Hs = np.stack([np.eye(n) if c.H is None else c.H for c in cases])  # (S, n, n)
 
-    if not closed and not use_alloc:
-        np.matmul(pilot, Hs.transpose(0, 2, 1), out=demand)
-        np.maximum(demand, lo, out=W)                   # = np.clip(demand, lo, hi), faster
-        np.minimum(W, hi, out=W)
-        if step_room is not None:
-            # the actuators do not depend on x: run their own recursion first.  ref is the
-            # last held input (ideal) or the lag state (exact: δ+ = a δ + (1 − a) w)
-            a = np.zeros(n)
-            a[lag] = plant.decay
-            b = 1.0 - a
-            pos = W.copy()
-            ref = np.zeros(n) if S == 1 else np.zeros((S, n))
-            mx, mn = np.maximum, np.minimum
-            Wv, Pv = (W[0], pos[0]) if S == 1 else (W.transpose(1, 0, 2), pos.transpose(1, 0, 2))
-            t1, t2 = np.empty_like(ref), np.empty_like(ref)
-            sub, add, mul = np.subtract, np.add, np.multiply
-            for k in range(N):                     # in place: no allocation per step
-                wk = Wv[k]
-                sub(ref, step_room, out=t1)
-                add(ref, step_room, out=t2)
-                mx(Pv[k], t1, out=wk)
-                mn(wk, t2, out=wk)
-                mul(a, ref, out=ref)
-                mul(b, wk, out=t1)
-                add(ref, t1, out=ref)
-            rate_hit[:] = np.abs(W - pos) > _RATE_TOL * (1.0 + np.abs(W))
-        _propagate(plant.Phi, plant.Gam, Z, W)
+    # every case here has a controller or an allocator (simulate_many runs the others in
+    # _run_open); feedback (padded to a common controller order across the batch).  The loop
+    # state is v = [z (nz), w_prev (n), xc (nc)]; the measurement, the feedback and
+    # the controller update are all linear in v:  [u_fb_neg; xc_next] = G v.
+    nc = max((c.law.n_states for c in cases if c.law is not None), default=0)
+    nv = nz + n + nc
+    # actual deflections at t_k from v: lagged = actuator state, ideal = last held input
+    Sd = np.zeros((n, nv))
+    li, ii = np.flatnonzero(lag), np.flatnonzero(~lag)
+    Sd[li, m + np.arange(nl)] = 1.0
+    Sd[ii, nz + ii] = 1.0
+    G = np.zeros((S, n + nc, nv))
+    for s, c in enumerate(cases):
+        if c.law is None:
+            continue
+        a, b, cc, d = c.law.discrete(dt)
+        k1 = a.shape[0]
+        meas_x, meas_d, chan = _measure_maps(model, c.law)
+        My = np.zeros((meas_x.shape[0], nv))              # y = My v
+        My[:, :m] = meas_x
+        My += meas_d @ Sd
+        Xc = np.zeros((k1, nv))                           # xc = Xc v
+        Xc[:, nz + n:nz + n + k1] = np.eye(k1)
+        G[s, :n] = chan @ (cc @ Xc + d @ My)              # u_fb = -G[:n] v
+        G[s, n:n + k1] = a @ Xc + b @ My                  # xc_next = G[n:] v
+    ref_idx = np.where(lag, m + np.cumsum(lag) - 1, nz + np.arange(n))
+    # v_{k+1} = A1 v_k + B1 w_k ; demand d_k = H (u_k - G_fb v_k) (or the allocator's)
+    A1 = np.zeros((S, nv, nv))
+    A1[:, :nz, :nz] = plant.Phi
+    A1[:, nz + n:, :] = G[:, n:]
+    B1 = np.zeros((nv, n))
+    B1[:nz] = plant.Gam
+    B1[nz:nz + n] = np.eye(n)
+    Gf = G[:, :n]                                         # u_fb = -Gf v
+    Hp = np.matmul(pilot, Hs.transpose(0, 2, 1))          # H u_pilot, all steps
+    Gd = np.matmul(Hs, Gf)                                # H Gf
+    V = _buffer(work, "V", (S, N, nv))
+    v = np.zeros((S, nv))
+    v[:, :nz] = Z[:, 0]
+    mx, mn = np.maximum, np.minimum
+    one = S == 1
+    if one and not use_alloc and step_room is None:
+        # the common case: one row R[k] = [v_k, q_k = H Gf v_k, w_k] per step and one
+        # matrix product R[k+1, :nv+n] = M R[k]; four ufunc calls, no allocation
+        R = np.zeros((N, nv + 2 * n))
+        R[0, :nv] = v[0]
+        R[0, nv:nv + n] = Gd[0] @ v[0]
+        M = np.zeros((nv + n, nv + 2 * n))
+        M[:nv, :nv], M[:nv, nv + n:] = A1[0], B1
+        M[nv:, :nv], M[nv:, nv + n:] = Gd[0] @ A1[0], Gd[0] @ B1
+        Hpo, tmp = Hp[0], np.empty(n)
+        sub, mm = np.subtract, np.matmul
+        for k in range(N):
+            row = R[k]
+            sub(Hpo[k], row[nv:nv + n], out=tmp)
+            mx(tmp, lo, out=tmp)
+            mn(tmp, hi, out=row[nv + n:])
+            if k + 1 < N:
+                mm(M, row, out=R[k + 1, :nv + n])
+        V[0], W[0] = R[:, :nv], R[:, nv + n:]
+        N_loop = 0
     else:
-        # feedback (padded to a common controller order across the batch).  The loop
-        # state is v = [z (nz), w_prev (n), xc (nc)]; the measurement, the feedback and
-        # the controller update are all linear in v:  [u_fb_neg; xc_next] = G v.
-        nc = max((c.law.n_states for c in cases if c.law is not None), default=0)
-        nv = nz + n + nc
-        # actual deflections at t_k from v: lagged = actuator state, ideal = last held input
-        Sd = np.zeros((n, nv))
-        li, ii = np.flatnonzero(lag), np.flatnonzero(~lag)
-        Sd[li, m + np.arange(nl)] = 1.0
-        Sd[ii, nz + ii] = 1.0
-        G = np.zeros((S, n + nc, nv))
-        for s, c in enumerate(cases):
-            if c.law is None:
-                continue
-            a, b, cc, d = c.law.discrete(dt)
-            k1 = a.shape[0]
-            meas_x, meas_d, chan = _measure_maps(model, c.law)
-            My = np.zeros((meas_x.shape[0], nv))              # y = My v
-            My[:, :m] = meas_x
-            My += meas_d @ Sd
-            Xc = np.zeros((k1, nv))                           # xc = Xc v
-            Xc[:, nz + n:nz + n + k1] = np.eye(k1)
-            G[s, :n] = chan @ (cc @ Xc + d @ My)              # u_fb = -G[:n] v
-            G[s, n:n + k1] = a @ Xc + b @ My                  # xc_next = G[n:] v
-        ref_idx = np.where(lag, m + np.cumsum(lag) - 1, nz + np.arange(n))
-        # v_{k+1} = A1 v_k + B1 w_k ; demand d_k = H (u_k - G_fb v_k) (or the allocator's)
-        A1 = np.zeros((S, nv, nv))
-        A1[:, :nz, :nz] = plant.Phi
-        A1[:, nz + n:, :] = G[:, n:]
-        B1 = np.zeros((nv, n))
-        B1[:nz] = plant.Gam
-        B1[nz:nz + n] = np.eye(n)
-        Gf = G[:, :n]                                         # u_fb = -Gf v
-        Hp = np.matmul(pilot, Hs.transpose(0, 2, 1))          # H u_pilot, all steps
-        Gd = np.matmul(Hs, Gf)                                # H Gf
-        V = _buffer(work, "V", (S, N, nv))
-        v = np.zeros((S, nv))
-        v[:, :nz] = Z[:, 0]
-        mx, mn = np.maximum, np.minimum
-        one = S == 1
-        if one and not use_alloc and step_room is None:
-            # the common case: one row R[k] = [v_k, q_k = H Gf v_k, w_k] per step and one
-            # matrix product R[k+1, :nv+n] = M R[k]; four ufunc calls, no allocation
-            R = np.zeros((N, nv + 2 * n))
-            R[0, :nv] = v[0]
-            R[0, nv:nv + n] = Gd[0] @ v[0]
-            M = np.zeros((nv + n, nv + 2 * n))
-            M[:nv, :nv], M[:nv, nv + n:] = A1[0], B1
-            M[nv:, :nv], M[nv:, nv + n:] = Gd[0] @ A1[0], Gd[0] @ B1
-            Hpo, tmp = Hp[0], np.empty(n)
-            sub, mm = np.subtract, np.matmul
-            for k in range(N):
-                row = R[k]
-                sub(Hpo[k], row[nv:nv + n], out=tmp)
-                mx(tmp, lo, out=tmp)
-                mn(tmp, hi, out=row[nv + n:])
-                if k + 1 < N:
-                    mm(M, row, out=R[k + 1, :nv + n])
-            V[0], W[0] = R[:, :nv], R[:, nv + n:]
-            N_loop = 0
+        N_loop = N
+    for k in range(N_loop):
+        V[:, k] = v
+        if use_alloc:
+            u = pilot[:, k] - np.matmul(Gf, v[:, :, None])[:, :, 0]
+            d = np.empty((S, n))
+            for s, c in enumerate(cases):
+                d[s] = _allocate(c, u[s], n) if c.allocator is not None else Hs[s] @ u[s]
+            demand[:, k] = d
+        elif one:
+            d = Hp[0, k] - Gd[0] @ v[0]
         else:
-            N_loop = N
-        for k in range(N_loop):
-            V[:, k] = v
-            if use_alloc:
-                u = pilot[:, k] - np.matmul(Gf, v[:, :, None])[:, :, 0]
-                d = np.empty((S, n))
-                for s, c in enumerate(cases):
-                    d[s] = _allocate(c, u[s], n) if c.allocator is not None else Hs[s] @ u[s]
-                demand[:, k] = d
-            elif one:
-                d = Hp[0, k] - Gd[0] @ v[0]
-            else:
-                d = Hp[:, k] - np.matmul(Gd, v[:, :, None])[:, :, 0]
-            w = mn(mx(d, lo), hi)
-            if step_room is not None:
-                ref = v[..., ref_idx]
-                w2 = mn(mx(w, ref - step_room), ref + step_room)
-                rate_hit[:, k] = np.abs(w2 - w) > _RATE_TOL * (1.0 + np.abs(w))
-                w = w2
-            W[:, k] = w
-            if one:
-                v = (A1[0] @ v[0] + B1 @ np.ravel(w))[None]
-            else:
-                v = np.matmul(A1, v[:, :, None])[:, :, 0] + w @ B1.T
-        Z[:] = V[:, :, :nz]
-        fb[:] = -np.matmul(V, Gf.transpose(0, 2, 1))
-        if not use_alloc:
-            demand[:] = Hp - np.matmul(V, Gd.transpose(0, 2, 1))
+            d = Hp[:, k] - np.matmul(Gd, v[:, :, None])[:, :, 0]
+        w = mn(mx(d, lo), hi)
+        if step_room is not None:
+            ref = v[..., ref_idx]
+            w2 = mn(mx(w, ref - step_room), ref + step_room)
+            rate_hit[:, k] = np.abs(w2 - w) > _RATE_TOL * (1.0 + np.abs(w))
+            w = w2
+        W[:, k] = w
+        if one:
+            v = (A1[0] @ v[0] + B1 @ np.ravel(w))[None]
+        else:
+            v = np.matmul(A1, v[:, :, None])[:, :, 0] + w @ B1.T
+    Z[:] = V[:, :, :nz]
+    fb[:] = -np.matmul(V, Gf.transpose(0, 2, 1))
+    if not use_alloc:
+        demand[:] = Hp - np.matmul(V, Gd.transpose(0, 2, 1))
     if chunk is not None:                      # the whole chunk's histories, for bookkeeping
         chunk["demand"], chunk["rate_hit"] = demand, rate_hit
     out = []
@@ -1496,24 +1469,23 @@ def simulate_many(
             for i, res in zip(chunk, _run_open(model, plant, [cases[i] for i in chunk],
                                                time, h, kept), strict=True):
                 results[i] = res
-        for part in (slow,):
-            nc = max((c.law.n_states for c in (cases[i] for i in part) if c.law is not None),
-                     default=0)
-            rows = _sim_chunk_rows(model, time.size, nc)
-            for a in range(0, len(part), rows):     # bounded working memory per chunk
-                chunk = part[a:a + rows]
-                for i in chunk:                     # the commands, one chunk at a time
-                    cases[i].pilot = cases[i].command.evaluate(  # type: ignore[union-attr]  # _resolve_case sets it
-                        time, model.surfaces)
-                whole: dict[str, np.ndarray] = {}
-                raws = _run_group(model, plant, [cases[i] for i in chunk], h, time.size,
-                                  work, whole)
-                uses = _limit_use_many(time, whole["demand"], whole["rate_hit"], lo, hi,
-                                       model.surfaces, h)
-                for i, raw, use in zip(chunk, raws, uses, strict=True):
-                    results[i] = _finish(model, cases[i], raw, time, h, kept, use)
-                    cases[i].pilot = None
-                del raws
+        nc = max((c.law.n_states for c in (cases[i] for i in slow) if c.law is not None),
+                 default=0)
+        rows = _sim_chunk_rows(model, time.size, nc)
+        for a in range(0, len(slow), rows):     # bounded working memory per chunk
+            chunk = slow[a:a + rows]
+            for i in chunk:                     # the commands, one chunk at a time
+                cases[i].pilot = cases[i].command.evaluate(  # type: ignore[union-attr]  # _resolve_case sets it
+                    time, model.surfaces)
+            whole: dict[str, np.ndarray] = {}
+            raws = _run_group(model, plant, [cases[i] for i in chunk], h, time.size,
+                              work, whole)
+            uses = _limit_use_many(time, whole["demand"], whole["rate_hit"], lo, hi,
+                                   model.surfaces, h)
+            for i, raw, use in zip(chunk, raws, uses, strict=True):
+                results[i] = _finish(model, cases[i], raw, time, h, kept, use)
+                cases[i].pilot = None
+            del raws
     return SimulationBatch(results=tuple(results),  # type: ignore[arg-type]  # all filled
                            discretisations=len(groups))
 
