@@ -202,6 +202,24 @@ def _state_label(name: str) -> str:
     return f"{name} ({unit})" if unit else name
 
 
+def _default_panels(results: Sequence[SimulationResult], states: Sequence[str] | None,
+                    surfaces: Sequence[str] | None) -> tuple[Sequence[str], Sequence[str]]:
+    """The panels :func:`plot_simulation` and :func:`plot_simulation_batch` draw when not
+    given: the four states with the largest peak over every run, and the (first six)
+    surfaces some run asked to move."""
+    first = results[0]
+    if states is None:
+        peaks = np.max([np.max(np.abs(r.states), axis=0) for r in results], axis=0)
+        order = np.argsort(-peaks)
+        states = [first.state_names[k] for k in order[:4] if peaks[k] > 0] or \
+            list(first.state_names[:1])
+    if surfaces is None:
+        moved = np.max([np.max(np.abs(r.demand_deg), axis=0) for r in results], axis=0) > 1e-9
+        surfaces = [s for s, m in zip(first.surfaces, moved, strict=True) if m][:6] or \
+            list(first.surfaces[:1])
+    return states, surfaces
+
+
 def plot_simulation(result: SimulationResult, *, states: Sequence[str] | None = None,
                     surfaces: Sequence[str] | None = None) -> Figure:
     """States and surface deflections against time, the limit bands shaded.
@@ -211,15 +229,7 @@ def plot_simulation(result: SimulationResult, *, states: Sequence[str] | None = 
     demand (dashed), with the region beyond its position limits shaded
     (default: the surfaces that were asked to move).
     """
-    if states is None:
-        peaks = np.max(np.abs(result.states), axis=0)
-        order = np.argsort(-peaks)
-        states = [result.state_names[k] for k in order[:4] if peaks[k] > 0] or \
-            list(result.state_names[:1])
-    if surfaces is None:
-        moved = np.max(np.abs(result.demand_deg), axis=0) > 1e-9
-        surfaces = [s for s, m in zip(result.surfaces, moved, strict=True) if m][:6] or \
-            list(result.surfaces[:1])
+    states, surfaces = _default_panels([result], states, surfaces)
     rows = max(len(states), len(surfaces))
     fig, axes = new_figure(nrows=rows, ncols=2, figsize=(10.0, 1.9 * rows + 0.8),
                            sharex=True, squeeze=False)
@@ -320,16 +330,7 @@ def plot_simulation_batch(batch: SimulationBatch, *, states: Sequence[str] | Non
                          "(keep='summary'); run simulate_many with keep='all' to plot histories")
     if any(r.time.shape != t.shape or not np.array_equal(r.time, t) for r in results):
         raise ValueError("plot_simulation_batch: the runs have different time grids")
-    first = results[0]
-    if states is None:
-        peaks = np.max(np.abs(np.stack([r.states for r in results])), axis=(0, 1))
-        order = np.argsort(-peaks)
-        states = [first.state_names[k] for k in order[:4] if peaks[k] > 0] or \
-            list(first.state_names[:1])
-    if surfaces is None:
-        moved = np.max(np.abs(np.stack([r.demand_deg for r in results])), axis=(0, 1)) > 1e-9
-        surfaces = [s for s, m in zip(first.surfaces, moved, strict=True) if m][:6] or \
-            list(first.surfaces[:1])
+    states, surfaces = _default_panels(results, states, surfaces)
     cols = [[np.stack([r.state(n) for r in results]) for n in states],
             [np.stack([r.deflection(n) for r in results]) for n in surfaces]]   # (runs, N)
     rows = max(len(states), len(surfaces))
@@ -363,7 +364,7 @@ def plot_simulation_batch(batch: SimulationBatch, *, states: Sequence[str] | Non
             ax.tick_params(labelsize=7)
     axes[0][0].legend(fontsize=7, loc="best")
     _label_time_axes(axes, [len(states), len(surfaces)])
-    fig.suptitle(f"{first.model}: {len(results)} runs — band = min … max over the runs; "
+    fig.suptitle(f"{results[0].model}: {len(results)} runs — band = min … max over the runs; "
                  "red = beyond the limits", fontsize=9)
     return fig
 
