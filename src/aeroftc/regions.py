@@ -929,6 +929,21 @@ def _line_candidates(omega: np.ndarray, an: np.ndarray, fixed: np.ndarray, row: 
     return li[near], wi[near], ga[near], gb[near]
 
 
+def _illinois(a: np.ndarray, fa: np.ndarray, b: np.ndarray, fb: np.ndarray, x: np.ndarray,
+              fx: np.ndarray, last: np.ndarray) -> tuple[np.ndarray, ...]:
+    """One step of the Illinois variant of regula falsi on the brackets ``[a, b]`` (values
+    ``fa``, ``fb``) with the new point ``x`` (value ``fx``): the root is in ``[a, x]`` where
+    the signs of ``fx`` and ``fa`` differ (``x`` replaces ``b``), else in ``[x, b]``; an end
+    kept twice in a row has its value halved.  ``last`` is 1 where ``a`` was kept the step
+    before, −1 where ``b`` was.  Returns the new ``a, fa, b, fb, last``."""
+    keep_a = np.sign(fx) != np.sign(fa)
+    na, nfa = np.where(keep_a, a, x), np.where(keep_a, fa, fx)
+    nb, nfb = np.where(keep_a, x, b), np.where(keep_a, fx, fb)
+    nfa = np.where(keep_a & (last == 1), nfa / 2, nfa)
+    nfb = np.where(~keep_a & (last == -1), nfb / 2, nfb)
+    return na, nfa, nb, nfb, np.where(keep_a, 1, -1)
+
+
 def _line_crossings(coefs: Callable[[np.ndarray], np.ndarray], omega: np.ndarray,
                     coef: np.ndarray, g1: np.ndarray, g2: np.ndarray,
                     free1: tuple[float, float], free2: tuple[float, float],
@@ -968,15 +983,8 @@ def _line_crossings(coefs: Callable[[np.ndarray], np.ndarray], omega: np.ndarray
         w_new = np.clip(w_new, np.minimum(a_, b_), np.maximum(a_, b_))
         al, be = _line_function(coefs(w_new), f[act], row[act], pointwise=True)
         gx = (al * np.conj(be)).imag
-        keep_a = np.sign(gx) != np.sign(ga_)         # root in [wa, wx]: replace b
-        nwa, nga = np.where(keep_a, a_, w_new), np.where(keep_a, ga_, gx)
-        nwb, ngb = np.where(keep_a, w_new, b_), np.where(keep_a, gx, gb_)
-        # Illinois: the end kept twice in a row has its value halved
-        la = last[act]
-        nga = np.where(keep_a & (la == 1), nga / 2, nga)
-        ngb = np.where(~keep_a & (la == -1), ngb / 2, ngb)
-        last[act] = np.where(keep_a, 1, -1)
-        wa[act], ga[act], wb[act], gb[act] = nwa, nga, nwb, ngb
+        wa[act], ga[act], wb[act], gb[act], last[act] = _illinois(a_, ga_, b_, gb_, w_new, gx,
+                                                                   last[act])
         done = (np.abs(w_new - wx[act]) <= 4e-16 * np.abs(w_new)) | (gx == 0)
         wx[act] = w_new
         act = act[~done]
@@ -1489,14 +1497,8 @@ def _tiny_pair_crossings(P: np.ndarray, g1: np.ndarray, g2: np.ndarray,
         x = xa[act] + t * (xb[act] - xa[act])
         y = ya[act] + t * (yb[act] - ya[act])
         fx = _hurwitz_pair(_poly_on(P, x, y))[0]
-        keep_a = np.sign(fx) != np.sign(fa_)
-        nta, nfa = np.where(keep_a, a_, t), np.where(keep_a, fa_, fx)
-        ntb, nfb = np.where(keep_a, t, b_), np.where(keep_a, fx, fb_)
-        la = last[act]
-        nfa = np.where(keep_a & (la == 1), nfa / 2, nfa)
-        nfb = np.where(~keep_a & (la == -1), nfb / 2, nfb)
-        last[act] = np.where(keep_a, 1, -1)
-        ta[act], fa[act], tb[act], fb[act] = nta, nfa, ntb, nfb
+        ta[act], fa[act], tb[act], fb[act], last[act] = _illinois(a_, fa_, b_, fb_, t, fx,
+                                                                   last[act])
         done = (np.abs(t - tx[act]) <= 1e-15) | (fx == 0)
         tx[act] = t
         act = act[~done]
