@@ -740,14 +740,7 @@ def _schur_response(ss: StateSpaceData, s: np.ndarray) -> np.ndarray:
         R, Lm = Bt, Ct
     r = R.shape[1]
     N = s.size
-    # diagonal blocks: starts of 2x2 blocks where the subdiagonal is non-zero
-    sub = np.concatenate([np.diag(T, -1) != 0, [False]])
-    starts = []
-    k = 0
-    while k < n:
-        starts.append(k)
-        k += 2 if sub[k] else 1
-    sizes = np.diff(starts + [n]).tolist()
+    starts, sizes = _block_starts(T)
     out = np.empty((Lm.shape[0], r, N), dtype=complex)
     chunk = max(1, int(_X_ENTRIES // max(1, n * r)))  # complex entries of X per chunk
     blocks = list(zip(starts, sizes, strict=True))
@@ -780,8 +773,9 @@ _MAX_GROUPS = 32
 _REPEATED_COND = 1e8
 
 
-def _diagonal_blocks(T: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Starts, sizes (1 or 2) and eigenvalue (imaginary part ≥ 0) of each diagonal block."""
+def _block_starts(T: np.ndarray) -> tuple[list[int], list[int]]:
+    """Starts and sizes (1 or 2) of the diagonal blocks of the quasi-triangular ``T``: a 2x2
+    block starts where the subdiagonal is non-zero."""
     n = T.shape[0]
     sub = np.concatenate([np.diag(T, -1) != 0, [False]])
     starts = []
@@ -789,8 +783,14 @@ def _diagonal_blocks(T: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]
     while k < n:
         starts.append(k)
         k += 2 if sub[k] else 1
+    return starts, np.diff(starts + [n]).tolist()
+
+
+def _diagonal_blocks(T: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Starts, sizes (1 or 2) and eigenvalue (imaginary part ≥ 0) of each diagonal block."""
+    starts, sizes = _block_starts(T)
     st = np.array(starts, dtype=int)
-    sz = np.diff(np.append(st, n))
+    sz = np.array(sizes, dtype=int)
     lam = _schur_eigenvalues(T)[st]
     return st, sz, np.where(lam.imag < 0, lam.conj(), lam)
 
