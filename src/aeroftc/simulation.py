@@ -695,6 +695,17 @@ def _buffer(work: dict[str, np.ndarray] | None, name: str, shape: tuple[int, ...
     return out
 
 
+def _step_room(model: Aircraft, lag: np.ndarray, dt: float) -> np.ndarray | None:
+    """The per-step clip of the rate: ``R dt`` for ideal actuators, ``R τ`` for lagged ones
+    (None without a finite rate limit)."""
+    rate = None if model.rate_limits_deg_s is None else np.asarray(model.rate_limits_deg_s)
+    if rate is None or not np.any(np.isfinite(rate)):
+        return None
+    tau = np.zeros(model.n_surfaces) if model.time_constants_s is None \
+        else np.asarray(model.time_constants_s)
+    return np.where(lag, np.where(lag, rate, 1.0) * tau, rate * dt)  # no inf * 0
+
+
 def _run_group(model: Aircraft, plant: _Plant, cases: list[_Case], dt: float,
                N: int, work: dict[str, np.ndarray] | None = None,
                chunk: dict[str, np.ndarray] | None = None) -> list[dict[str, np.ndarray]]:
@@ -707,14 +718,8 @@ def _run_group(model: Aircraft, plant: _Plant, cases: list[_Case], dt: float,
     S = len(cases)
     n, m = model.n_surfaces, plant.m
     lo, hi = (np.asarray(v, float) for v in model.limits_deg)
-    rate = None if model.rate_limits_deg_s is None else np.asarray(model.rate_limits_deg_s)
-    if rate is not None and not np.any(np.isfinite(rate)):
-        rate = None
-    tau = np.zeros(n) if model.time_constants_s is None else np.asarray(model.time_constants_s)
     lag, nl = plant.lag, int(plant.lag.sum())
-    # per-step clip of the rate: R dt for ideal actuators, R tau for lagged ones
-    step_room = None if rate is None else np.where(lag, np.where(lag, rate, 1.0) * tau,
-                                                   rate * dt)  # no inf * 0
+    step_room = _step_room(model, lag, dt)
     nz = m + nl
     pilot = np.stack([c.pilot for c in cases],  # type: ignore[misc]  # evaluated: (S, N, n)
                      out=_buffer(work, "pilot", (S, N, n), zero=False))
@@ -994,14 +999,9 @@ def _run_open(model: Aircraft, plant: _Plant, cases: list[_Case], time: np.ndarr
     S, N = len(cases), time.size
     n, m = model.n_surfaces, plant.m
     lo, hi = (np.asarray(v, float) for v in model.limits_deg)
-    rate = None if model.rate_limits_deg_s is None else np.asarray(model.rate_limits_deg_s)
-    if rate is not None and not np.any(np.isfinite(rate)):
-        rate = None
-    tau = np.zeros(n) if model.time_constants_s is None else np.asarray(model.time_constants_s)
     lag, nl = plant.lag, int(plant.lag.sum())
     li = np.flatnonzero(lag)
-    step_room = None if rate is None else np.where(lag, np.where(lag, rate, 1.0) * tau,
-                                                   rate * dt)  # no inf * 0
+    step_room = _step_room(model, lag, dt)
     nz = m + nl
     kidx = np.arange(N)[kept]
     nk = kidx.size
