@@ -248,3 +248,55 @@ def test_bad_input_messages() -> None:
         reconfigure_within_limits(B, [0], limits=([-1, -1], [1, 1]), regularization=-1)
     with pytest.raises(ValueError):
         reconfigure_within_limits(B, [0], limits=([-1, -1], [1, 1]), envelope=-0.5)
+
+
+def _polish_row_by_row(H, env, lims):
+    """The repair as first written, one row at a time (the reference for the vectorised one)."""
+    from aeroftc.reconfiguration import worst_case_deflection
+
+    H = H.copy()
+    clo, chi = env
+    lo, hi = lims
+    for i in range(H.shape[0]):
+        for _ in range(2):
+            wc = worst_case_deflection(H[i:i + 1], env, (lo[i:i + 1], hi[i:i + 1]), rtol=0.0)
+            dmax, dmin = float(wc.max_deg[0]), float(wc.min_deg[0])
+            if dmax > hi[i]:
+                if hi[i] <= 0:
+                    H[i, np.maximum(H[i] * clo, H[i] * chi) > 0] = 0.0
+                else:
+                    H[i] *= hi[i] / dmax
+                wc = worst_case_deflection(H[i:i + 1], env, (lo[i:i + 1], hi[i:i + 1]), rtol=0.0)
+                dmin = float(wc.min_deg[0])
+            if dmin < lo[i]:
+                if lo[i] >= 0:
+                    H[i, np.minimum(H[i] * clo, H[i] * chi) < 0] = 0.0
+                else:
+                    H[i] *= lo[i] / dmin
+    return H
+
+
+@pytest.mark.parametrize("seed", range(40))
+def test_polish_all_rows_at_once_is_the_row_by_row_repair(seed):
+    """The vectorised solver-tolerance repair gives the row-by-row result (to rounding) and
+    leaves every row inside its limits (the envelope and the limits contain 0; some limits
+    are 0 on one side, as spoilers; some rows need no repair)."""
+    from aeroftc.constrained import _polish
+    from aeroftc.reconfiguration import box_extremes
+
+    rng = np.random.default_rng(seed)
+    n, k = int(rng.integers(1, 9)), int(rng.integers(1, 9))
+    H = rng.normal(size=(n, k)) * rng.choice([0.5, 1.0, 3.0], size=(n, 1))
+    H[rng.random((n, k)) < 0.2] = 0.0
+    clo, chi = -rng.uniform(0.0, 2.0, k), rng.uniform(0.0, 2.0, k)
+    lo, hi = -rng.uniform(0.5, 3.0, n), rng.uniform(0.5, 3.0, n)
+    lo[rng.random(n) < 0.25] = 0.0            # spoiler-like: 0 … hi
+    hi[rng.random(n) < 0.15] = 0.0            # 0 on the upper side
+    hi[rng.random(n) < 0.1] = np.inf          # unlimited side
+    env, lims = (clo, chi), (lo, hi)
+    got = _polish(H, env, lims)
+    want = _polish_row_by_row(H, env, lims)
+    np.testing.assert_allclose(got, want, rtol=1e-13, atol=1e-15)
+    dmax, dmin = box_extremes(got, env)
+    span = np.where(np.isfinite(hi - lo), hi - lo, 1.0)
+    assert np.all(dmax <= hi + 1e-12 * span) and np.all(dmin >= lo - 1e-12 * span)

@@ -43,6 +43,7 @@ from .failures import Failure
 from .model import Aircraft
 from .reconfiguration import (
     WorstCase,
+    box_extremes,
     resolve_envelope,
     resolve_problem,
     worst_case_deflection,
@@ -201,34 +202,34 @@ def _polish(H: np.ndarray, env: tuple[np.ndarray, np.ndarray],
             lims: tuple[np.ndarray, np.ndarray]) -> np.ndarray:
     """Move a solver's answer exactly inside the limits (a solver-tolerance repair).
 
-    Row by row: on a side whose limit is 0 (spoilers 0..55) the entries that
-    push past it are zeroed; on a side with a non-zero limit the row is scaled
-    by ``limit / worst``.  When the envelope contains 0 each step only moves the
-    row's extremes toward 0, so the result is inside the limits.
+    Row by row (all rows at once: they are independent): on a side whose limit is 0
+    (spoilers 0..55) the entries that push past it are zeroed; on a side with a non-zero
+    limit the row is scaled by ``limit / worst``.  When the envelope contains 0 each step
+    only moves the row's extremes toward 0, so the result is inside the limits.  Two
+    passes; in each, after the upper side is repaired the lower extreme is measured again
+    (a scaling by ``hi/dmax`` may leave ``dmax`` above ``hi`` by one rounding, so the
+    lower side is always checked too).
     """
-    H = H.copy()
-    clo, chi = env
-    lo, hi = lims
-    for i in range(H.shape[0]):
-        for _ in range(2):
-            wc = worst_case_deflection(H[i:i + 1], env, (lo[i:i + 1], hi[i:i + 1]), rtol=0.0)
-            dmax, dmin = float(wc.max_deg[0]), float(wc.min_deg[0])
-            if dmax > hi[i]:
-                if hi[i] <= 0:
-                    push = np.maximum(H[i] * clo, H[i] * chi) > 0
-                    H[i, push] = 0.0
-                else:
-                    H[i] *= hi[i] / dmax
-                # the lower side too, in the same pass: after a scaling by hi/dmax, dmax may
-                # still exceed hi by one rounding, and an `elif` would never reach dmin
-                wc = worst_case_deflection(H[i:i + 1], env, (lo[i:i + 1], hi[i:i + 1]), rtol=0.0)
-                dmin = float(wc.min_deg[0])
-            if dmin < lo[i]:
-                if lo[i] >= 0:
-                    push = np.minimum(H[i] * clo, H[i] * chi) < 0
-                    H[i, push] = 0.0
-                else:
-                    H[i] *= lo[i] / dmin
+    H = np.array(H, dtype=float)
+    clo, chi = (np.asarray(v, dtype=float) for v in env)
+    lo, hi = (np.asarray(v, dtype=float) for v in lims)
+    for _ in range(2):
+        dmax, dmin = box_extremes(H, (clo, chi))
+        over = dmax > hi
+        if over.any():
+            zero = over & (hi <= 0)
+            if zero.any():
+                H[(np.maximum(H * clo, H * chi) > 0) & zero[:, None]] = 0.0
+            scale = over & (hi > 0)
+            H[scale] *= (hi[scale] / dmax[scale])[:, None]
+            dmin = np.where(over, box_extremes(H, (clo, chi))[1], dmin)
+        under = dmin < lo
+        if under.any():
+            zero = under & (lo >= 0)
+            if zero.any():
+                H[(np.minimum(H * clo, H * chi) < 0) & zero[:, None]] = 0.0
+            scale = under & (lo < 0)
+            H[scale] *= (lo[scale] / dmin[scale])[:, None]
     return H
 
 
