@@ -452,3 +452,35 @@ def test_flightgear_properties_and_system_files():
     cond = jm._condition("DHC6", 8000, 0.2, None, 0.0, None, None, False, None)
     ses = jm._open(cond)
     assert [e.name for e in ses.effectors][:3] == ["elevator", "aileron", "rudder"]
+
+
+@pytest.fixture(scope="module")
+def f16_aug():
+    return aeroftc.from_jsbsim("f16", altitude_ft=10000, mach=0.5, augmented=True)
+
+
+def test_f16_schedule_is_not_a_surface_and_limits_are_the_files(f16_aug):
+    """The f16's leading-edge flap is a switch between constant positions (scheduled on alpha,
+    gear and Mach): not an effector. The travel is the file's: horizontal tail ±0.436 rad
+    about the trim deflection, flaperon ±0.375 rad, rudder ±0.524 rad (±25°, ±21.5°, ±30°)."""
+    ac = f16_aug
+    assert ac.surfaces == ("elevator", "aileron", "rudder", "throttle_0")
+    deg = 180.0 / np.pi
+    trim_el = float(ac.source.split("elevator ")[1].split(" deg")[0])   # printed to 0.01°
+    assert ac.upper_deg[0] - ac.lower_deg[0] == pytest.approx(2 * 0.436 * deg, rel=1e-9)
+    assert (ac.upper_deg[0] + ac.lower_deg[0]) / 2 == pytest.approx(-trim_el, abs=0.006)
+    np.testing.assert_allclose(ac.lower_deg[1:3], [-0.375 * deg, -0.524 * deg], rtol=1e-6)
+    np.testing.assert_allclose(ac.upper_deg[1:3], [0.375 * deg, 0.524 * deg], rtol=1e-6)
+    with pytest.raises(ModelError, match="augmented=True"):
+        aeroftc.from_jsbsim("f16", altitude_ft=10000, mach=0.5)
+
+
+@pytest.mark.parametrize("cmd, states", [("elevator:doublet:0.5:1@1", ("alpha", "q")),
+                                         ("aileron:doublet:1:1@1", ("phi", "p"))],
+                         ids=["elevator", "aileron"])
+def test_f16_small_doublets_linear_matches_nonlinear(f16_aug, cmd, states):
+    """Measured 2.3–5.5 %; the rudder's 10.3 % (yaw PID integrator outside the 8 states) is in
+    docs/jsbsim.md."""
+    lin = aeroftc.simulate(f16_aug, cmd, t_final=10.0)
+    nl = aeroftc.simulate(f16_aug, cmd, t_final=10.0, engine="jsbsim")
+    assert max(nl.deviation_from(lin, states).values()) < DOUBLET_TOL

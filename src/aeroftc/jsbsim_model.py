@@ -391,6 +391,21 @@ class _Effector:
     trim: float = 0.0            # position at trim (JSBSim units)
 
 
+def _switch_constants(el: ET.Element) -> list[float] | None:
+    """The positions a ``<switch>`` can output, when every one is a number (its default and
+    the ``value`` of each test); None when one is a property (the switch passes a command)."""
+    vals = []
+    for sub in [el.find("default"), *el.findall("test")]:
+        if sub is None:
+            continue
+        v = sub.attrib.get("value")
+        try:
+            vals.append(float(v))  # type: ignore[arg-type]  # None raises TypeError: caught
+        except (TypeError, ValueError):
+            return None
+    return vals or None
+
+
 def _components(fcs: ET.Element) -> list[_Component]:
     out = []
     for el in fcs.iter():
@@ -512,7 +527,10 @@ def _build_folder(cond: JSBSimCondition, src_root: Path,
     reads = _aero_reads(root)
     # a position is an effector when the aerodynamics reads it, a component writes it and
     # it is not computed from another effector (elevator-pos-norm from elevator-pos-rad)
-    cands = [p for p in reads if p in producer and not _NOT_EFFECTORS.search(p)]
+    # a switch between constant positions is a schedule, not a commanded surface (the F-16's
+    # leading-edge flap on alpha, gear and Mach): it stays on its schedule, as in the aircraft
+    cands = [p for p in reads if p in producer and not _NOT_EFFECTORS.search(p)
+             and not (producer[p].tag == "switch" and _switch_constants(producer[p].el))]
 
     def upstream(prop: str, seen: set[str]) -> set[str]:
         c = producer.get(prop)
