@@ -484,3 +484,11 @@ def test_f16_small_doublets_linear_matches_nonlinear(f16_aug, cmd, states):
     lin = aeroftc.simulate(f16_aug, cmd, t_final=10.0)
     nl = aeroftc.simulate(f16_aug, cmd, t_final=10.0, engine="jsbsim")
     assert max(nl.deviation_from(lin, states).values()) < DOUBLET_TOL
+
+
+def test_surfaces_written_only_by_missing_system_files_are_an_error_not_a_smaller_model():
+    """JSBSim's F4N names FCS-pitch, FCS-roll, … system files it does not ship (FlightGear
+    supplies them): nothing writes its elevator, aileron or rudder. The model would have had
+    only throttles; it is refused, naming the surfaces and the missing files."""
+    with pytest.raises(ModelError, match=r"elevator-pos-rad.*FCS-pitch"):
+        aeroftc.from_jsbsim("F4N", altitude_ft=20000, mach=0.7)

@@ -101,6 +101,8 @@ _COMPONENT_TAGS = {"summer", "pure_gain", "scheduled_gain", "aerosurface_scale",
                    "second_order_filter", "integrator", "deadband", "switch", "fcs_function",
                    "pid", "sensor", "accelerometer", "gyro", "magnetometer", "distributor",
                    "linear_actuator", "angle", "waypoint_heading", "waypoint_distance"}
+#: A surface position property (what an aerodynamics table reads as a deflection).
+_SURFACE_POSITION = re.compile(r"-pos-(rad|deg|norm)(\[\d+\])?$")
 _NOT_EFFECTORS = re.compile(r"(flap|gear|steer|mag-|wing-sweep|hook|tailhook|wingfold)")
 
 
@@ -504,12 +506,16 @@ def _build_folder(cond: JSBSimCondition, src_root: Path,
     # components live in <flight_control> and in <system> elements, inline or in files of the
     # aircraft folder (Systems/NAME.xml or NAME.xml, as JSBSim looks for them)
     systems: list[tuple[Any, Path]] = []
+    missing: list[str] = []                  # system files the aircraft names but lacks
     comps = _components(fcs)
     for el in root.findall("system"):
         if "file" not in el.attrib:
             comps += _components(el)
             continue
         name = el.attrib["file"]
+        if not any((c if c.suffix == ".xml" else c.with_name(c.name + ".xml")).is_file()
+                   for c in (folder / "Systems" / name, folder / name)):
+            missing.append(name)
         for cand in (folder / "Systems" / name, folder / name):
             f = cand if cand.suffix == ".xml" else cand.with_name(cand.name + ".xml")
             if f.is_file():
@@ -525,6 +531,18 @@ def _build_folder(cond: JSBSimCondition, src_root: Path,
         for o in c.outputs:
             producer[o] = c
     reads = _aero_reads(root)
+    # surface positions the aerodynamics reads that nothing writes: when the aircraft names
+    # system files it does not have (the F4N's FCS-pitch, FCS-roll, … come with FlightGear),
+    # the surfaces would silently be missing from B (and frozen in the flight)
+    orphans = [p for p in reads if p not in producer and _SURFACE_POSITION.search(p)
+               and not _NOT_EFFECTORS.search(p)]
+    if orphans and missing:
+        raise ModelError(
+            f"JSBSim aircraft {cond.aircraft!r}: its aerodynamics reads {', '.join(orphans)}, "
+            f"which no flight-control component writes: the system file(s) "
+            f"{', '.join(missing)} it names are not in {folder} (nor in {folder / 'Systems'}); "
+            "JSBSim alone cannot move those surfaces. Add the files (e.g. from the aircraft's "
+            "FlightGear package) or use another aircraft")
     # a position is an effector when the aerodynamics reads it, a component writes it and
     # it is not computed from another effector (elevator-pos-norm from elevator-pos-rad)
     # a switch between constant positions is a schedule, not a commanded surface (the F-16's
