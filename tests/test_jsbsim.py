@@ -492,3 +492,10 @@ def test_surfaces_written_only_by_missing_system_files_are_an_error_not_a_smalle
     only throttles; it is refused, naming the surfaces and the missing files."""
     with pytest.raises(ModelError, match=r"elevator-pos-rad.*FCS-pitch"):
         aeroftc.from_jsbsim("F4N", altitude_ft=20000, mach=0.7)
+
+
+def test_an_effector_of_unknown_range_says_how_to_leave_it_out():
+    """The L410's automatic bank control (a pure_gain of a FlightGear property) has no range:
+    the error names it and the way round (effectors=...)."""
+    with pytest.raises(ModelError, match=r"abc_position.*pass effectors="):
+        aeroftc.from_jsbsim("L410", altitude_ft=8000, kcas=150)

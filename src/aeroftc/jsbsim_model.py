@@ -586,9 +586,13 @@ def _build_folder(cond: JSBSimCondition, src_root: Path,
                 pos = [_num(s.find("position"), 0.0) for s in c.el.iter("setting")]
                 lo, hi = min(pos), max(pos)
             else:
+                if cond.effectors is not None and name not in cond.effectors:
+                    continue   # left out by the caller: it stays on its own chain
                 raise ModelError(f"JSBSim aircraft {cond.aircraft!r}: cannot tell the range "
                                  f"of {p} (written by the {c.tag} {c.name!r}, which has no "
-                                 "range or clipto)")
+                                 f"range or clipto); to leave this effector ({name!r}) out of "
+                                 "the model, pass effectors=[...] (CLI: --effectors) naming "
+                                 "the others")
         unit_rad = p.endswith("-rad")
         unit_deg = p.endswith("-deg")
         scale = _DEG if unit_rad else (1.0 if unit_deg else 100.0)
