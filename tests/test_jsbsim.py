@@ -499,3 +499,19 @@ def test_an_effector_of_unknown_range_says_how_to_leave_it_out():
     the error names it and the way round (effectors=...)."""
     with pytest.raises(ModelError, match=r"abc_position.*pass effectors="):
         aeroftc.from_jsbsim("L410", altitude_ft=8000, kcas=150)
+
+
+def test_a_lag_filter_after_a_clipped_summer_has_the_summers_range(tmp_path):
+    """The X-15's elevator is a unity-gain lag filter (c1 = 600) of a summer clipped to
+    −0.26…0.61 rad: the effector's travel is that range (JSBSim cannot trim the X-15 in
+    level flight or a glide here, so only the build is checked)."""
+    from pathlib import Path
+
+    import jsbsim
+
+    from aeroftc.jsbsim_model import _build_folder, _condition
+
+    cond = _condition("X15", 30000, 0.8, None, 0.0, None, None, False, None)
+    _, effs = _build_folder(cond, Path(jsbsim.get_default_root_dir()) / "aircraft", tmp_path)
+    el = next(e for e in effs if e.name == "elevator")
+    assert (el.lo, el.hi) == (-0.26, 0.61)

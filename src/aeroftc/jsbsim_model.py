@@ -63,7 +63,7 @@ import re
 import shutil
 import sys
 import tempfile
-from collections.abc import Iterator, Sequence
+from collections.abc import Iterator, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
@@ -393,6 +393,22 @@ class _Effector:
     trim: float = 0.0            # position at trim (JSBSim units)
 
 
+def _passed_range(c: _Component,
+                  producer: Mapping[str, _Component]) -> tuple[float, float] | None:
+    """The range of a unity-gain first-order lag (``lag_filter``, ``c1/(s + c1)``) of one
+    clipped input: its output stays between the bounds its input keeps to (the X-15's
+    elevator filter after a clipped summer); else None."""
+    if c.tag != "lag_filter" or len(c.inputs) != 1 or (_float(c.el.find("c1")) or 0.0) <= 0:
+        return None
+    q, sign = _strip(c.inputs[0])
+    up = producer.get(q)
+    clip = None if up is None else up.el.find("clipto")
+    if up is None or clip is None:
+        return None
+    lo, hi = _num(clip.find("min"), -1.0), _num(clip.find("max"), 1.0)
+    return (lo, hi) if sign > 0 else (-hi, -lo)
+
+
 def _switch_constants(el: ET.Element) -> list[float] | None:
     """The positions a ``<switch>`` can output, when every one is a number (its default and
     the ``value`` of each test); None when one is a property (the switch passes a command)."""
@@ -585,6 +601,8 @@ def _build_folder(cond: JSBSimCondition, src_root: Path,
             elif c.tag == "kinematic":
                 pos = [_num(s.find("position"), 0.0) for s in c.el.iter("setting")]
                 lo, hi = min(pos), max(pos)
+            elif (passed := _passed_range(c, producer)) is not None:
+                lo, hi = passed
             else:
                 if cond.effectors is not None and name not in cond.effectors:
                     continue   # left out by the caller: it stays on its own chain
@@ -835,8 +853,8 @@ def _open(cond: JSBSimCondition) -> _Session:
         said = _reported(text[0])
         said = f"{said} ({type(err).__name__}: {err})" if said and said != str(err) else \
             f"{type(err).__name__}: {err}"
-        flight = "level flight" if not cond.gamma_deg else f"gamma {cond.gamma_deg:g} deg"
-        raise ModelError(f"JSBSim cannot trim {cond.text()} ({flight}); JSBSim reported: "
+        flight = " (level flight)" if not cond.gamma_deg else ""  # text() names a gamma
+        raise ModelError(f"JSBSim cannot trim {cond.text()}{flight}; JSBSim reported: "
                          f"{said}; try another speed or altitude") from None
     x0 = np.array([fdm["velocities/vt-fps"], fdm["aero/alpha-rad"], fdm["attitude/theta-rad"],
                    fdm["velocities/q-rad_sec"], fdm["aero/beta-rad"], fdm["attitude/phi-rad"],
