@@ -515,3 +515,20 @@ def test_a_lag_filter_after_a_clipped_summer_has_the_summers_range(tmp_path):
     _, effs = _build_folder(cond, Path(jsbsim.get_default_root_dir()) / "aircraft", tmp_path)
     el = next(e for e in effs if e.name == "elevator")
     assert (el.lo, el.hi) == (-0.26, 0.61)
+
+
+@pytest.mark.parametrize("aircraft, cond", [("J3Cub", {"altitude_ft": 2000, "kcas": 60}),
+                                            ("T37", {"altitude_ft": 5000, "kcas": 150})])
+def test_overdamped_short_period_does_not_rename_the_phugoid(aircraft, cond):
+    """J3Cub at 60 KCAS and T-37 at 150 KCAS: the short period is two real roots (alpha and
+    pitch rate, constant speed), so the only oscillatory longitudinal mode is the phugoid
+    (period 18 s and 52 s, a speed motion). It used to be called the short period."""
+    ac = aeroftc.from_jsbsim(aircraft, **cond)
+    t = aeroftc.flight_modes(ac)
+    names = [m.name for m in t.modes]
+    assert "short period" not in names and names.count("longitudinal") == 2
+    ph = t["phugoid"]
+    assert ph.shares["V"] > 5 * ph.shares["alpha"] and ph.period_s > 15.0
+    for m in t.modes:
+        if m.name == "longitudinal":
+            assert m.eigenvalue.imag == 0 and m.shares["alpha"] > m.shares["V"]

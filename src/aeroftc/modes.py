@@ -7,10 +7,12 @@ moves* in each eigenvector, never at the eigenvalue's position in a list or its 
 * an eigenvector is **longitudinal** when its longitudinal part (``V``, ``alpha``,
   ``theta``, ``q``) outweighs its lateral part (``beta``, ``phi``, ``p``, ``r``), with
   ``V`` compared as ``ΔV/V0`` in degrees so that all entries are angles;
-* of the longitudinal modes, the **short period** is the one with the largest share of
-  ``alpha`` against ``ΔV/V0`` (an angle-of-attack and pitch-rate motion at nearly constant
-  speed), the **phugoid** the one with the largest share of speed (a speed-and-pitch
-  exchange at nearly constant ``alpha``);
+* of the oscillatory longitudinal modes, the **short period** is the one with the largest
+  share of ``alpha`` against ``ΔV/V0`` (an angle-of-attack and pitch-rate motion at nearly
+  constant speed; its ``alpha`` share must exceed its speed share), the **phugoid** the one
+  with the largest share of speed (a speed-and-pitch exchange at nearly constant ``alpha``;
+  speed share at least its ``alpha`` share) — so an overdamped short period (two real roots,
+  named ``"longitudinal"``) does not turn the phugoid into a "short period";
 * of the lateral modes, the **Dutch roll** is the oscillatory one with the largest share
   of ``beta``; of the real ones the **roll subsidence** has the largest share of roll rate
   ``p`` against yaw rate ``r`` and the **spiral** the smallest (a slow bank-and-turn).
@@ -214,8 +216,13 @@ def flight_modes(model: Aircraft, *, trim_speed: float | None = None) -> ModeTab
             names[id(max(pool, key=score))] = name
 
     eps = 1e-12
-    pick(lon, lambda c: c[1][1] / (c[1][0] + eps), "short period", True)
-    pick(lon, lambda c: c[1][0] / (c[1][1] + eps), "phugoid", True)
+    # the short period must be an alpha motion (alpha share above ΔV/V0) and the phugoid a
+    # speed motion: an overdamped short period (two real roots, the T-37 at 150 KCAS) leaves
+    # the phugoid the only oscillatory longitudinal mode, and it is not a short period
+    alpha_led = [c for c in lon if c[1][1] > c[1][0]]
+    pick(alpha_led, lambda c: c[1][1] / (c[1][0] + eps), "short period", True)
+    pick([c for c in lon if c[1][0] >= c[1][1]], lambda c: c[1][0] / (c[1][1] + eps),
+         "phugoid", True)
     pick(lat, lambda c: c[1][4], "Dutch roll", True)
     pick(lat, lambda c: c[1][6] / (c[1][7] + eps), "roll subsidence", False)
     pick(lat, lambda c: c[1][7] / (c[1][6] + eps), "spiral", False)
