@@ -471,8 +471,6 @@ def test_f16_schedule_is_not_a_surface_and_limits_are_the_files(f16_aug):
     assert (ac.upper_deg[0] + ac.lower_deg[0]) / 2 == pytest.approx(-trim_el, abs=0.006)
     np.testing.assert_allclose(ac.lower_deg[1:3], [-0.375 * deg, -0.524 * deg], rtol=1e-6)
     np.testing.assert_allclose(ac.upper_deg[1:3], [0.375 * deg, 0.524 * deg], rtol=1e-6)
-    with pytest.raises(ModelError, match="augmented=True"):
-        aeroftc.from_jsbsim("f16", altitude_ft=10000, mach=0.5)
 
 
 @pytest.mark.parametrize("cmd, states", [("elevator:doublet:0.5:1@1", ("alpha", "q")),
@@ -532,3 +530,35 @@ def test_overdamped_short_period_does_not_rename_the_phugoid(aircraft, cond):
     for m in t.modes:
         if m.name == "longitudinal":
             assert m.eigenvalue.imag == 0 and m.shares["alpha"] > m.shares["V"]
+
+
+@pytest.fixture(scope="module")
+def f16_bare():
+    return aeroftc.from_jsbsim("f16", altitude_ft=10000, mach=0.5)
+
+
+def test_f16_bare_airframe_through_its_fbw_override(f16_bare, f16_aug):
+    """The f16's pitch and roll paths pass a fly-by-wire override switch (``fcs/fbw-override``)
+    to a pure command: the bare build sets them to it. Its modes are the classical ones (the
+    augmented model's overdamped short period and damped Dutch roll are its FCS's)."""
+    assert f16_bare.surfaces == f16_aug.surfaces
+    assert "bare airframe" in f16_bare.source
+    t = aeroftc.flight_modes(f16_bare)
+    assert {m.name for m in t.modes} == {"short period", "phugoid", "Dutch roll",
+                                         "roll subsidence", "spiral"}
+    assert t["Dutch roll"].damping < 0.3 < aeroftc.flight_modes(f16_aug)["Dutch roll"].damping
+    assert not np.allclose(f16_bare.A, f16_aug.A)
+
+
+@pytest.mark.parametrize("cmd, states", [("elevator:doublet:0.5:1@1", ("alpha", "q")),
+                                         ("aileron:doublet:1:1@1", ("phi", "p")),
+                                         ("rudder:doublet:0.1:1@1", ("beta", "r")),
+                                         ("rudder:doublet:2:1@1", ("beta", "r"))],
+                         ids=["elevator", "aileron", "rudder-0.1", "rudder-2"])
+def test_f16_bare_small_doublets_linear_matches_nonlinear(f16_bare, cmd, states):
+    """Measured 0.7-4.2 %. The f16's yaw PID also writes fcs/rudder-pos-norm, the rudder
+    kinematic's output: left there, the yaw feedback leaked into the bare rudder in flight
+    (50 % at 0.5 deg, 65 % at 1 deg); the bare build redirects such second writers."""
+    lin = aeroftc.simulate(f16_bare, cmd, t_final=10.0)
+    nl = aeroftc.simulate(f16_bare, cmd, t_final=10.0, engine="jsbsim")
+    assert max(nl.deviation_from(lin, states).values()) < DOUBLET_TOL

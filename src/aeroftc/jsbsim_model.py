@@ -661,10 +661,48 @@ def _build_folder(cond: JSBSimCondition, src_root: Path,
     if not cond.augmented:
         # bare airframe: drop every summer input in an effector chain that is not derived
         # from a pilot or trim command (the feedback of the file's augmentation)
-        chain: set[str] = set()
-        for e in effectors:
-            chain |= upstream(e.prop, set())
-            chain.add(e.prop)
+        def chain_of() -> set[str]:
+            props: set[str] = set()
+            for e in effectors:
+                props |= upstream(e.prop, set())
+                props.add(e.prop)
+            return props
+
+        def pure(prop: str, stack: frozenset[str] = frozenset()) -> bool:
+            # computed from pilot and trim commands only (no feedback anywhere upstream)
+            q, _ = _strip(prop)
+            if _COMMANDS.match(q) or q.startswith("aeroftc/"):
+                return True
+            c = producer.get(q)
+            if c is None or q in stack or c.tag == "switch" or not c.inputs:
+                return False
+            return all(pure(i, stack | {q}) for i in c.inputs)
+
+        # a switch in an effector chain that can pass a pure command (a fly-by-wire override,
+        # the f16's pitch-scheduler-switch and roll-rate-command-switch) is set to pass it
+        for c in comps:
+            if c.tag != "switch" or not set(c.outputs) & chain_of():
+                continue
+            opts = [el.attrib.get("value", "") for el in
+                    [c.el.find("default"), *c.el.findall("test")] if el is not None]
+            direct = [v.strip() for v in opts if v.strip() and pure(v.strip())]
+            if direct:
+                for t_el in c.el.findall("test"):
+                    c.el.remove(t_el)
+                d_el = c.el.find("default")
+                if d_el is None:
+                    d_el = ET.SubElement(c.el, "default")
+                d_el.attrib["value"] = direct[0]
+                c.inputs = [direct[0]]
+        chain = chain_of()
+        # a second writer of a chain property outside the chain (the f16's yaw PID also writes
+        # fcs/rudder-pos-norm, which its rudder kinematic writes: the feedback leaks into the
+        # rudder on frames where the kinematic does not rewrite it) writes elsewhere instead
+        for k, c in enumerate(comps):
+            for o_el in c.el.findall("output"):
+                o = (o_el.text or "").strip()
+                if o in chain and producer.get(o) is not c and not pure(o_el.text or ""):
+                    o_el.text = f"aeroftc/unused-{k}"
         command_derived: dict[str, bool] = {}
 
         def derived(prop: str, stack: frozenset[str] = frozenset()) -> bool:
