@@ -1006,8 +1006,8 @@ class ChannelMargins:
     phase_crossings, gain_margins : ndarray
         Every −180° crossing (rad/s) and ``1/|l_i|`` there (like ``allmargin``),
         including those at ω = 0, at the Nyquist frequency and at ω = ∞ (``inf``)
-        where ``l_i`` is real and negative, excluding crossings where ``|l_i| < 1e-3``
-        (gain factors above 1000).  A factor within 1e-9 of 1 counts as both
+        where ``l_i`` is real and negative, excluding crossings where ``|l_i| < 1e-6``
+        (gain factors above 1e6, 120 dB).  A factor within 1e-9 of 1 counts as both
         ``gain_margin`` and ``lower_gain_margin`` (the loop is on the boundary).
     gain_crossings, phase_margins_deg, delay_margins_s : ndarray
         Every crossover ``|l_i| = 1`` (rad/s), the phase margin (deg) and delay margin
