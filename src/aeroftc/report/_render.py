@@ -13,7 +13,7 @@ import time
 import types
 from collections.abc import Mapping
 from pathlib import Path
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -70,11 +70,59 @@ def _csv_text(table: ReportTable) -> str:
     return buf.getvalue()
 
 
+#: The resolution of every figure file (PNG; an SVG's raster parts).
+_DPI = 110
+
+
 def _figure_bytes(fig: Figure, fmt: str) -> bytes:
+    """The figure saved as ``fmt`` (``"png"`` or ``"svg"``) at :data:`_DPI`, without a date
+    or software stamp (the same figure gives the same bytes).
+
+    A PNG of a figure with constrained layout is drawn once instead of twice: ``savefig``
+    with a layout engine first draws the whole figure with drawing disabled, only so that
+    the engine runs inside that draw, then draws it for real with the engine off.  Here the
+    engine runs alone, at the save's resolution and with the renderer the save then draws
+    with (the figure's own Agg canvas, so the text measured for the layout is not measured
+    again), then the figure is saved with no engine, which is put back afterwards.  The
+    same layout, the same pixels: the PNG bytes are identical to a plain ``savefig``
+    (tests/test_report_render.py).
+    """
     buf = io.BytesIO()
     meta = {"Software": None} if fmt == "png" else {"Date": None}
-    fig.savefig(buf, format=fmt, dpi=110, metadata=meta)
+    canvas = _agg_canvas(fig) if fmt == "png" else None
+    engine = fig.get_layout_engine()
+    if canvas is None or not fig.axes or type(engine).__name__ != "ConstrainedLayoutEngine":
+        fig.savefig(buf, format=fmt, dpi=_DPI, metadata=meta)
+        return buf.getvalue()
+    from matplotlib import rc_context
+
+    dpi = fig.dpi
+    fig.dpi = _DPI              # the layout measured by the renderer the save draws with
+    try:
+        engine.execute(fig)     # type: ignore[union-attr]  # engine is a ConstrainedLayoutEngine (checked above)
+    finally:
+        fig.dpi = dpi
+    with rc_context({"figure.autolayout": False, "figure.constrained_layout.use": False}):
+        fig.set_layout_engine(None)   # no engine (not "none", a placeholder savefig lays out)
+    try:
+        fig.savefig(buf, format=fmt, dpi=_DPI, metadata=meta)
+    finally:
+        fig.set_layout_engine(engine)
     return buf.getvalue()
+
+
+def _agg_canvas(fig: Figure) -> Any:
+    """The figure's Agg canvas, attached first if it has only matplotlib's base canvas (a
+    Figure made without pyplot); None for another backend's canvas (then ``savefig`` is
+    left to choose)."""
+    from matplotlib.backend_bases import FigureCanvasBase
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+
+    if isinstance(fig.canvas, FigureCanvasAgg):
+        return fig.canvas
+    if type(fig.canvas) is FigureCanvasBase:
+        return FigureCanvasAgg(fig)   # sets fig.canvas
+    return None
 
 
 def _render_workers(n_items: int) -> int:
