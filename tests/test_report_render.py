@@ -1,0 +1,116 @@
+"""A figure's PNG drawn once (``_figure_bytes``) is the PNG ``savefig`` draws twice.
+
+``savefig`` of a figure with constrained layout draws it once with drawing disabled (to run
+the layout) and once for real; ``aeroftc.report._figure_bytes`` runs the layout alone and
+draws once.  Checked here against plain ``savefig`` of a twin figure built the same way
+(an independent computation: matplotlib's own two-pass path), byte for byte, on figures
+that exercise what the layout moves: log axes with mathtext ticks, a colorbar, shared
+axes, a suptitle, a "best" legend, annotations, and one real figure of the report.
+"""
+
+from __future__ import annotations
+
+import io
+from collections.abc import Callable
+from typing import Any
+
+import numpy as np
+import pytest
+
+from aeroftc import report as report_mod
+from aeroftc.plots import new_figure
+
+
+def _plain(fig: Any, fmt: str = "png") -> bytes:
+    """matplotlib's own save: the two draws of ``print_figure``."""
+    buf = io.BytesIO()
+    meta = {"Software": None} if fmt == "png" else {"Date": None}
+    fig.savefig(buf, format=fmt, dpi=110, metadata=meta)
+    return buf.getvalue()
+
+
+def _log_legend() -> Any:
+    fig, ax = new_figure(figsize=(4.0, 3.0))
+    x = np.logspace(-16, 2, 40)
+    ax.plot(x, x**0.5, "-o", label="one")
+    ax.scatter(x, x**0.25 + 1e-3, label="two")
+    ax.annotate("a note", (x[5], x[5] ** 0.5), textcoords="offset points", xytext=(5, 4))
+    ax.set_xscale("log")
+    ax.set_yscale("log")
+    ax.set_xlabel("error ε")
+    ax.set_ylabel("power μ")
+    ax.set_title("a long title that the layout must fit above the axes")
+    ax.legend(fontsize=8)   # loc "best": placed during the draw
+    ax.grid(True, which="both", alpha=0.3)
+    return fig
+
+
+def _colorbar_shared() -> Any:
+    fig, axes = new_figure(nrows=2, ncols=2, figsize=(5.0, 4.0), sharex=True)
+    rng = np.random.default_rng(3)
+    for k, ax in enumerate(axes.flat):
+        m = ax.pcolormesh(rng.random((8, 9)) * 10.0 ** k)
+        fig.colorbar(m, ax=ax, label=f"value {k}")
+        ax.set_ylabel(f"row {k // 2}")
+    fig.suptitle("four panels, four colorbars")
+    return fig
+
+
+def _twin_text() -> Any:
+    fig, ax = new_figure(figsize=(3.0, 2.0))
+    t = np.linspace(0.0, 10.0, 500)
+    ax.plot(t, np.sin(t), label="sin")
+    ax.twinx().plot(t, 1e4 * np.cos(t), color="C1")
+    ax.text(0.5, 0.5, "text in the middle", transform=ax.transAxes, ha="center")
+    ax.legend(loc="best")
+    return fig
+
+
+def _power_error() -> Any:
+    from aeroftc import airliner, reconfigure
+    from aeroftc.plots import plot_power_error
+
+    return plot_power_error(reconfigure(airliner(), "stabilizer"))
+
+
+MAKERS: dict[str, Callable[[], Any]] = {
+    "log_legend": _log_legend, "colorbar_shared": _colorbar_shared,
+    "twin_text": _twin_text, "power_error": _power_error}
+
+
+@pytest.mark.parametrize("name", list(MAKERS))
+def test_one_draw_gives_the_bytes_of_savefig(name: str) -> None:
+    ours = report_mod._figure_bytes(MAKERS[name](), "png")
+    assert ours[:8] == b"\x89PNG\r\n\x1a\n"
+    assert ours == _plain(MAKERS[name]())
+
+
+def test_the_figure_keeps_its_layout_engine_and_saves_the_same_again() -> None:
+    fig = _log_legend()
+    engine = fig.get_layout_engine()
+    first = report_mod._figure_bytes(fig, "png")
+    assert fig.get_layout_engine() is engine    # put back: a later change is laid out again
+    assert fig.dpi == 100                       # the save's dpi was for the save only
+    assert report_mod._figure_bytes(fig, "png") == first == _plain(fig)
+    fig.axes[0].set_title("another, much longer title: the layout engine must still run")
+    changed = report_mod._figure_bytes(fig, "png")
+    twin = _log_legend()
+    twin.axes[0].set_title("another, much longer title: the layout engine must still run")
+    assert changed != first and changed == _plain(twin)
+
+
+def test_svg_and_figures_without_constrained_layout_are_saved_plainly() -> None:
+    from matplotlib.backends.backend_svg import FigureCanvasSVG
+    from matplotlib.figure import Figure
+
+    fig = _twin_text()
+    engine = fig.get_layout_engine()
+    svg = report_mod._figure_bytes(fig, "svg")   # (an SVG's ids differ between twins)
+    assert svg.startswith(b"<?xml") and b"<svg" in svg and fig.get_layout_engine() is engine
+    plain = Figure(figsize=(2.0, 1.5))          # no layout engine
+    plain.subplots().plot([0, 1], [1, 0])
+    assert report_mod._figure_bytes(plain, "png") == _plain(plain)
+    other = _log_legend()
+    FigureCanvasSVG(other)                      # another backend's canvas: left to savefig
+    assert report_mod._figure_bytes(other, "png") == _plain(_log_legend())
+    assert isinstance(other.canvas, FigureCanvasSVG)
