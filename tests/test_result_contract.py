@@ -12,6 +12,8 @@ import json
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 import aeroftc
 from aeroftc._results import json_safe, short_repr
@@ -123,3 +125,34 @@ def test_short_repr_summarises_arrays() -> None:
 
     text = short_repr(R(np.zeros((50, 40)), np.array([1.0, 2.0]), float("inf"), "n"))
     assert text == "R(big=<array 50x40 float64>, small=[1., 2.], x=inf, name='n')"
+
+
+_FLOATS = st.floats(allow_nan=True, allow_infinity=True, width=64)
+
+
+@settings(max_examples=60, deadline=None)
+@given(st.lists(st.one_of(_FLOATS, st.integers(-5, 5), st.booleans(), st.none(),
+                          st.lists(_FLOATS, max_size=4)), max_size=8),
+       st.lists(_FLOATS, max_size=6))
+def test_json_safe_of_lists_and_arrays_is_the_elementwise_cleaning(
+        mixed: list[object], floats: list[float]) -> None:
+    # the reference: every number on its own (non-finite → None), the nesting kept
+    def ref(v: object) -> object:
+        if isinstance(v, list):
+            return [ref(u) for u in v]
+        if isinstance(v, float):
+            return v if np.isfinite(v) else None
+        return v
+
+    from aeroftc.report._model import _jsonable
+
+    for data in (mixed, floats, tuple(floats)):
+        want = ref(list(data))
+        assert json_safe(data) == want and _jsonable(data) == want
+        assert json.dumps(json_safe(data), allow_nan=False)   # strict JSON
+    arr = np.array(floats, dtype=float)
+    want = ref(arr.tolist())
+    assert json_safe(arr) == want and _jsonable(arr) == want
+    ints = np.arange(len(floats)) - 2
+    assert json_safe(ints) == _jsonable(ints) == list(range(-2, len(floats) - 2))
+    assert all(type(v) is int for v in json_safe(ints))

@@ -58,10 +58,14 @@ def json_safe(obj: Any) -> Any:
     if isinstance(obj, complex | np.complexfloating):
         return [json_safe(float(obj.real)), json_safe(float(obj.imag))]
     if isinstance(obj, np.ndarray):
+        if obj.dtype.kind in "biu" or (obj.dtype.kind == "f" and bool(np.isfinite(obj).all())):
+            return obj.tolist()   # already plain: Python bools, ints, finite floats
         return json_safe(obj.tolist())
     if isinstance(obj, Mapping):
         return {str(k): json_safe(v) for k, v in obj.items()}
     if isinstance(obj, list | tuple | set | frozenset):
+        if all(type(v) is float for v in obj):   # the common leaf: no call per number
+            return [v if math.isfinite(v) else None for v in obj]
         return [json_safe(v) for v in obj]
     to_dict = getattr(obj, "to_dict", None)
     if callable(to_dict):

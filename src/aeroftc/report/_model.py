@@ -218,6 +218,8 @@ class ReportFiles:
 def _jsonable(obj: Any) -> Any:
     """Plain JSON types: arrays to lists, non-finite floats to None."""
     if isinstance(obj, np.ndarray):
+        if obj.dtype.kind in "biu" or (obj.dtype.kind == "f" and bool(np.isfinite(obj).all())):
+            return obj.tolist()   # already plain: Python bools, ints, finite floats
         return _jsonable(obj.tolist())
     if isinstance(obj, np.generic):
         return _jsonable(obj.item())
@@ -228,6 +230,8 @@ def _jsonable(obj: Any) -> Any:
     if isinstance(obj, Mapping):
         return {str(k): _jsonable(v) for k, v in obj.items()}
     if isinstance(obj, list | tuple):
+        if all(type(v) is float for v in obj):   # the common leaf: no call per number
+            return [v if math.isfinite(v) else None for v in obj]
         return [_jsonable(v) for v in obj]
     if isinstance(obj, Path):
         return str(obj)
