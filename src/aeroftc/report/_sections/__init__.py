@@ -32,7 +32,7 @@ SECTIONS: tuple[SectionSpec, ...] = (
     SectionSpec("coverage", "Failure coverage: every single and double failure",
                 _coverage_section, cost=0.2),
     SectionSpec("lateral", "Lateral loop stability by every method (paper 2)", _lateral_section,
-                needs_loop=True, cost=0.8),
+                needs_loop=True, cost=0.95),
     SectionSpec("region", "Stability domain in the gain plane (paper 2, Fig. 3)",
                 _region_section, needs_loop=True, cost=3.3),
     SectionSpec("margins", "Disk margins: one loop at a time and all loops at once",
