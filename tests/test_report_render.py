@@ -19,6 +19,7 @@ import pytest
 
 from aeroftc import report as report_mod
 from aeroftc.plots import new_figure
+from aeroftc.report._render import _freeze_layout
 
 
 def _plain(fig: Any, fmt: str = "png") -> bytes:
@@ -114,3 +115,19 @@ def test_svg_and_figures_without_constrained_layout_are_saved_plainly() -> None:
     FigureCanvasSVG(other)                      # another backend's canvas: left to savefig
     assert report_mod._figure_bytes(other, "png") == _plain(_log_legend())
     assert isinstance(other.canvas, FigureCanvasSVG)
+
+
+def test_a_frozen_layout_saves_the_svg_of_matplotlibs_placeholder_once() -> None:
+    from matplotlib import rc_context
+
+    def svg(fig: Any) -> bytes:
+        with rc_context({"svg.hashsalt": "aeroftc"}):   # reproducible ids
+            return _plain(fig, "svg")
+
+    ours, theirs = _colorbar_shared(), _colorbar_shared()
+    assert report_mod._figure_bytes(ours, "png") == _plain(theirs)
+    _freeze_layout(ours)
+    theirs.set_layout_engine("none")            # matplotlib's own way to keep a layout
+    assert ours.get_layout_engine() is None
+    assert svg(ours) == svg(theirs)
+    assert report_mod._figure_bytes(ours, "png") == _plain(theirs)  # the layout is kept

@@ -222,10 +222,16 @@ def _wait_child(pid: int, timeout: float) -> bool:
 
 def _freeze_layout(fig: Figure) -> None:
     """Keep the layout the first save computed (constrained layout is half of a save's time;
-    positions are figure fractions and text sizes points, so they hold in every format)."""
-    engine = fig.get_layout_engine()
-    if engine is not None:
-        fig.set_layout_engine("none")
+    positions are figure fractions and text sizes points, so they hold in every format).
+
+    The engine is removed, not replaced by matplotlib's ``"none"`` placeholder: with any
+    engine set, ``savefig`` draws the figure once with drawing disabled before the real
+    draw, which with a placeholder lays nothing out (the same file, one draw fewer)."""
+    from matplotlib import rc_context
+
+    if fig.get_layout_engine() is not None:
+        with rc_context({"figure.autolayout": False, "figure.constrained_layout.use": False}):
+            fig.set_layout_engine(None)
 
 
 _CSS = """
