@@ -978,6 +978,19 @@ def _open_bytes_per_step(n: int, nz: int) -> int:
     return 8 * (8 * n + nz) + 8 * n
 
 
+def _transpose_rows(dst: np.ndarray, src: np.ndarray) -> None:
+    """``dst[:] = src.transpose(1, 0, 2)`` for float arrays whose last axis is contiguous,
+    each row of the last axis moved as one item of its bytes (a void scalar): numpy's
+    copy loop then runs over the rows, not over the few numbers in each — the same
+    bytes, about 1.6× faster for rows of 8 floats (256 runs × 51 steps, measured)."""
+    c = src.shape[-1]
+    if c > 1 and dst.strides[-1] == src.strides[-1] == dst.itemsize == src.itemsize:
+        row = np.dtype((np.void, c * dst.itemsize))
+        dst.view(row)[..., 0] = src.view(row)[..., 0].T
+    else:
+        dst[:] = src.transpose(1, 0, 2)
+
+
 def _command_key(cmd: Command) -> tuple[Any, ...]:
     """Equal keys: equal samples (tables by identity: their arrays are not hashed)."""
     return tuple((s.channel, s.kind, s.amplitude_deg, s.start_s, s.duration_s,
@@ -1006,9 +1019,14 @@ def _run_open(model: Aircraft, plant: _Plant, cases: list[_Case], time: np.ndarr
     kidx = np.arange(N)[kept]
     nk = kidx.size
     every = None if kept == slice(None) else kidx
-    # the kept histories, one array per scenario (no shared base keeps them all alive)
+    # the kept histories, one array per scenario (no shared base keeps them all alive).
+    # With ideal actuators and no rate limit the deflection is the demand clipped to the
+    # position limits, sample by sample: it is not kept during the run but computed at
+    # the end from the kept demand (the same two operations on the same numbers), and a
+    # run whose clip never acted shares its demand's array (clip(d) = d when lo <= d <= hi)
+    from_demand = step_room is None and nl == 0
     Kx = [np.empty((nk, m)) for _ in range(S)]
-    Kw = [np.empty((nk, n)) for _ in range(S)]
+    Kw = None if from_demand else [np.empty((nk, n)) for _ in range(S)]
     T = int(max(1, min(N, (SIM_CHUNK_BYTES // 8) // (S * _open_bytes_per_step(n, nz)))))
     # scenarios with the same H side by side (then by command): one product per run of
     # equal H per block; each distinct command is sampled once (all at once, per block)
@@ -1041,27 +1059,31 @@ def _run_open(model: Aircraft, plant: _Plant, cases: list[_Case], time: np.ndarr
         own[r0:r1] = HT is not None
     Kd = [np.empty((nk, n)) if own[s] else None for s in range(S)]
     Pb = np.empty((T, U, n))
-    # the kept samples gather time-major in a stage (a quarter of the budget, at least a
-    # block) and go to the per-scenario arrays when it is full: few copies per scenario
+    # the kept samples gather in a scenario-major stage (a quarter of the budget, at least
+    # a block): each block goes in with one transposing copy per history (read from the
+    # cache-sized block, written in order), and a full stage goes to the per-scenario
+    # arrays as one contiguous copy per scenario and history
     any_own = bool(own.any())
     cap = int(max(T, min(nk, (SIM_CHUNK_BYTES // 4) //
-                         (8 * (S * (m + (2 if any_own else 1) * n) + U * n)))))
-    Sx, Sw = np.empty((cap, S, m)), np.empty((cap, S, n))
-    Sd = np.empty((cap, S, n)) if any_own else None
-    Sp = np.empty((cap, U, n))
+                         (8 * (S * (m + ((Kw is not None) + any_own) * n) + U * n)))))
+    Sx = np.empty((S, cap, m))
+    Sw = None if Kw is None else np.empty((S, cap, n))
+    Sd = np.empty((S, cap, n)) if any_own else None
+    Sp = np.empty((U, cap, n))
     staged, done = 0, 0                           # rows in the stage; kept rows written
 
     def flush() -> None:
         nonlocal staged, done
         g = slice(done, done + staged)
         for s in range(S):
-            Kx[s][g] = Sx[:staged, s]
-            Kw[s][g] = Sw[:staged, s]
+            Kx[s][g] = Sx[s, :staged]
+            if Kw is not None:
+                Kw[s][g] = Sw[s, :staged]  # type: ignore[index]  # Sw is set with Kw
             kd = Kd[s]
             if kd is not None:
-                kd[g] = Sd[:staged, s]  # type: ignore[index]  # Sd is set whenever deflections are kept
+                kd[g] = Sd[s, :staged]  # type: ignore[index]  # Sd is set whenever deflections are kept
         for u in range(U):
-            Kc[u][g] = Sp[:staged, u]
+            Kc[u][g] = Sp[u, :staged]
         done += staged
         staged = 0
     z = np.zeros((S, nz))
@@ -1141,24 +1163,34 @@ def _run_open(model: Aircraft, plant: _Plant, cases: list[_Case], time: np.ndarr
             if staged + kr > cap:
                 flush()
             f = slice(staged, staged + kr)
-            Sx[f] = Z[rows, :, :m]
-            Sw[f] = W[rows]
-            if nl:
-                Sw[f, :, li] = Z[rows, :, m:]   # lagged surfaces: the actuator state
+            _transpose_rows(Sx[:, f], Z[rows, :, :m])
+            if Sw is not None:
+                _transpose_rows(Sw[:, f], W[rows])
+                if nl:                          # lagged surfaces: the actuator state
+                    Sw[:, f, li] = Z[rows, :, m:].transpose(1, 0, 2)
             if Sd is not None:
-                Sd[f] = D[rows]
-            Sp[f] = Pu[rows]
+                _transpose_rows(Sd[:, f], D[rows])
+            _transpose_rows(Sp[:, f], Pu[rows])
             staged += kr
     flush()
     uses = tally.uses(time, surfaces, dt)
     fb = np.zeros((nk, n))
-    tk = time[kept]
+    tk = time[kept].copy()                         # one read-only grid for the batch
+    tk.setflags(write=False)
     out: list[SimulationResult] = [None] * S  # type: ignore[list-item]  # every slot is filled below
     for s, c in enumerate(cases):
         pil, kd = Kc[int(cid[s])], Kd[s]
-        out[perm[s]] = _finish(model, c, {"x": Kx[s], "pilot": pil, "fb": fb,
-                                          "demand": pil if kd is None else kd,
-                                          "defl": Kw[s]}, tk, dt, slice(None), uses[s])
+        dem = pil if kd is None else kd
+        if Kw is not None:
+            kw = Kw[s]
+        elif np.all(tally.dmax[s] <= hi) and np.all(tally.dmin[s] >= lo):
+            kw = dem                                  # the clip never acted: d itself
+        else:                                         # the block's clip, on the kept d
+            kw = np.maximum(dem, lo)
+            np.minimum(kw, hi, out=kw)
+        out[perm[s]] = _finish(model, c, {"x": Kx[s], "pilot": pil, "fb": fb, "demand": dem,
+                                          "defl": kw},
+                               tk, dt, slice(None), uses[s], own_time=False)
     return out
 
 
@@ -1269,7 +1301,10 @@ def _default_label(failure: Failure, sc: Scenario) -> str:
 
 def _finish(model: Aircraft, case: _Case, raw: dict[str, np.ndarray], time: np.ndarray,
             dt: float, kept: slice = slice(None),
-            use: tuple[LimitUse, ...] | None = None) -> SimulationResult:
+            use: tuple[LimitUse, ...] | None = None, own_time: bool = True
+            ) -> SimulationResult:
+    """The result of one run from its kept histories ``raw``; with ``own_time=False`` the
+    (read-only) ``time`` is the result's own, shared with the other runs of a batch."""
     lo, hi = (np.asarray(v, float) for v in model.limits_deg)
     if use is None:                                 # at the full rate
         use = _limit_use(time, raw["demand"], raw["rate_hit"], lo, hi,
@@ -1289,7 +1324,7 @@ def _finish(model: Aircraft, case: _Case, raw: dict[str, np.ndarray], time: np.n
                ("demand", raw["demand"]), ("defl", defl))}
     for a in arrays.values():
         a.setflags(write=False)
-    t = time.copy()
+    t = time.copy() if own_time else time
     t.setflags(write=False)
     return SimulationResult(
         label=case.label, model=model.name, time=t, states=arrays["x"], outputs=arrays["y"],
