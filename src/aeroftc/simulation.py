@@ -1051,25 +1051,17 @@ def _run_open(model: Aircraft, plant: _Plant, cases: list[_Case], time: np.ndarr
         ids = cid[r0:r1]
         hruns.append((HT, r0, r1, slice(int(ids[0]), int(ids[0]) + len(ids))
                       if np.array_equal(ids, np.arange(ids[0], ids[0] + len(ids))) else ids))
-    # the kept pilot history of each distinct command, shared (read-only) by its scenarios,
-    # and the demand of a scenario with H = I is that history too: no copy of either
-    Kc = [np.empty((nk, n)) for _ in range(U)]
-    own = np.zeros(S, bool)
-    for HT, r0, r1, _ in hruns:
-        own[r0:r1] = HT is not None
-    Kd = [np.empty((nk, n)) if own[s] else None for s in range(S)]
     Pb = np.empty((T, U, n))
-    # the kept samples gather in a scenario-major stage (a quarter of the budget, at least
-    # a block): each block goes in with one transposing copy per history (read from the
-    # cache-sized block, written in order), and a full stage goes to the per-scenario
-    # arrays as one contiguous copy per scenario and history
-    any_own = bool(own.any())
+    # the kept states (and deflections, when not derived) gather in a scenario-major
+    # stage (a quarter of the budget, at least a block): each block goes in with one
+    # transposing copy per history (read from the cache-sized block, written in order),
+    # and a full stage goes to the per-scenario arrays as one contiguous copy per
+    # scenario and history.  The pilot and the demand are not staged: they do not depend
+    # on the state, and are sampled at the kept times at the end (see below).
     cap = int(max(T, min(nk, (SIM_CHUNK_BYTES // 4) //
-                         (8 * (S * (m + ((Kw is not None) + any_own) * n) + U * n)))))
+                         (8 * S * (m + (Kw is not None) * n)))))
     Sx = np.empty((S, cap, m))
     Sw = None if Kw is None else np.empty((S, cap, n))
-    Sd = np.empty((S, cap, n)) if any_own else None
-    Sp = np.empty((U, cap, n))
     staged, done = 0, 0                           # rows in the stage; kept rows written
 
     def flush() -> None:
@@ -1079,11 +1071,6 @@ def _run_open(model: Aircraft, plant: _Plant, cases: list[_Case], time: np.ndarr
             Kx[s][g] = Sx[s, :staged]
             if Kw is not None:
                 Kw[s][g] = Sw[s, :staged]  # type: ignore[index]  # Sw is set with Kw
-            kd = Kd[s]
-            if kd is not None:
-                kd[g] = Sd[s, :staged]  # type: ignore[index]  # Sd is set whenever deflections are kept
-        for u in range(U):
-            Kc[u][g] = Sp[u, :staged]
         done += staged
         staged = 0
     z = np.zeros((S, nz))
@@ -1168,19 +1155,32 @@ def _run_open(model: Aircraft, plant: _Plant, cases: list[_Case], time: np.ndarr
                 _transpose_rows(Sw[:, f], W[rows])
                 if nl:                          # lagged surfaces: the actuator state
                     Sw[:, f, li] = Z[rows, :, m:].transpose(1, 0, 2)
-            if Sd is not None:
-                _transpose_rows(Sd[:, f], D[rows])
-            _transpose_rows(Sp[:, f], Pu[rows])
             staged += kr
     flush()
     uses = tally.uses(time, surfaces, dt)
     fb = np.zeros((nk, n))
     tk = time[kept].copy()                         # one read-only grid for the batch
     tk.setflags(write=False)
+    # the kept pilot history of each distinct command, evaluated at the kept times (the
+    # same formulas as the blocks' _CommandBatch, elementwise) and shared (read-only) by
+    # its scenarios; the kept demand H u of each distinct (H, command), one product —
+    # that of the blocks, on the kept rows — and for H = I the pilot history itself
+    Kc = [cases[first[u]].command.evaluate(tk, surfaces)  # type: ignore[union-attr]  # _resolve_case sets it
+          for u in range(U)]
+    Kd: dict[tuple[int, int], np.ndarray] = {}
+    hts = np.empty(S, object)
+    for HT, r0, r1, _ in hruns:
+        hts[r0:r1] = [HT] * (r1 - r0)
     out: list[SimulationResult] = [None] * S  # type: ignore[list-item]  # every slot is filled below
     for s, c in enumerate(cases):
-        pil, kd = Kc[int(cid[s])], Kd[s]
-        dem = pil if kd is None else kd
+        pil, HT = Kc[int(cid[s])], hts[s]
+        if HT is None:
+            dem = pil
+        else:
+            key = (int(hid[s]), int(cid[s]))
+            dem = Kd.get(key)
+            if dem is None:
+                dem = Kd[key] = pil @ HT
         if Kw is not None:
             kw = Kw[s]
         elif np.all(tally.dmax[s] <= hi) and np.all(tally.dmin[s] >= lo):
