@@ -1165,7 +1165,7 @@ def _run_open(model: Aircraft, plant: _Plant, cases: list[_Case], time: np.ndarr
     # same formulas as the blocks' _CommandBatch, elementwise) and shared (read-only) by
     # its scenarios; the kept demand H u of each distinct (H, command), one product —
     # that of the blocks, on the kept rows — and for H = I the pilot history itself
-    Kc = [cases[first[u]].command.evaluate(tk, surfaces)  # type: ignore[union-attr]  # _resolve_case sets it
+    Kc = [cases[first[u]].command.evaluate(tk, surfaces)
           for u in range(U)]
     Kd: dict[tuple[int, int], np.ndarray] = {}
     hts = np.empty(S, object)
