@@ -313,3 +313,46 @@ def test_batch_equals_an_independent_zoh_recursion_with_clipping() -> None:
         scale = max(1.0, float(np.abs(x).max()))
         np.testing.assert_allclose(res.states, x, rtol=0, atol=1e-9 * scale)
     assert clipped >= 3                     # the limits did act in several runs
+
+
+@pytest.mark.parametrize("every", [1, 5])
+def test_kept_pilot_demand_and_deflection_of_the_open_loop_engine(every: int) -> None:
+    """The open-loop engine keeps only the states through the run; the pilot, the demand and
+    (ideal actuators, no rate limit) the deflection are sampled at the kept times at the end.
+    Checked against independent formulas — the command's own ``evaluate``, ``clip(H u)`` —
+    and against the per-step closed-loop engine (the same runs with a zero-gain controller);
+    a run whose demand never leaves the limits shares its demand's array (no copy kept)."""
+    rng = np.random.default_rng(5)
+    lo, hi = (np.asarray(v, float) for v in AC.limits_deg)
+    zero = Controller([[0.0]], measure=["omega_z"], channels=["elevator_left"], name="zero")
+    runs = []
+    for i in range(2 * sim._STEPWISE_FROM):
+        cmd = _random_command(rng) if i % 4 else f"rudder:step:{0.1 * i}@0.5"   # some inside
+        law: object = ["none", "pinv", np.eye(8) + 0.3 * rng.standard_normal((8, 8))][i % 3]
+        runs.append(aeroftc.Scenario(cmd, failed="stabilizer" if i % 2 else None, law=law,
+                                     x0=None if i % 5 else 0.2 * rng.standard_normal(8),
+                                     label=f"run {i}"))
+    runs.append(aeroftc.Scenario(runs[3].command, failed=runs[3].failed, law=runs[3].law,
+                                 x0=np.ones(8), label="same command and law as run 3"))
+    batch = aeroftc.simulate_many(AC, runs, t_final=3.0, every=every)
+    loop = aeroftc.simulate_many(AC, [aeroftc.Scenario(r.command, failed=r.failed, law=r.law,
+                                                       controller=zero, x0=r.x0, label=r.label)
+                                      for r in runs], t_final=3.0, every=every)
+    shared = beyond = 0
+    for r, res, ref in zip(runs, batch, loop, strict=True):
+        np.testing.assert_array_equal(
+            res.pilot_deg, aeroftc.parse_command(r.command).evaluate(res.time, AC.surfaces))
+        H = sim.resolve_law(AC, aeroftc.parse_failures(r.failed, AC.surfaces), r.law)
+        np.testing.assert_allclose(res.demand_deg, res.pilot_deg @ H.T, rtol=0, atol=1e-12)
+        np.testing.assert_array_equal(res.deflection_deg, np.clip(res.demand_deg, lo, hi))
+        inside = bool(np.all(res.demand_deg <= hi) and np.all(res.demand_deg >= lo))
+        if inside and res.within_limits:
+            assert np.shares_memory(res.deflection_deg, res.demand_deg)
+            shared += 1
+        if not inside:
+            assert not np.shares_memory(res.deflection_deg, res.demand_deg)
+            beyond += 1
+        _close(res, ref)
+        for a in (res.time, res.states, res.pilot_deg, res.demand_deg, res.deflection_deg):
+            assert not a.flags.writeable
+    assert shared >= 3 and beyond >= 3

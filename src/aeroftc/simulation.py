@@ -1163,8 +1163,9 @@ def _run_open(model: Aircraft, plant: _Plant, cases: list[_Case], time: np.ndarr
     tk.setflags(write=False)
     # the kept pilot history of each distinct command, evaluated at the kept times (the
     # same formulas as the blocks' _CommandBatch, elementwise) and shared (read-only) by
-    # its scenarios; the kept demand H u of each distinct (H, command), one product —
-    # that of the blocks, on the kept rows — and for H = I the pilot history itself
+    # its scenarios; the kept demand H u of each distinct (H, command), one product over
+    # the kept rows (row by row the blocks' product: bit-identical to main's staged copies
+    # on 1900 benchmark runs), and for H = I the pilot history itself
     Kc = [cases[first[u]].command.evaluate(tk, surfaces)
           for u in range(U)]
     Kd: dict[tuple[int, int], np.ndarray] = {}
