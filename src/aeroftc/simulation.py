@@ -1166,12 +1166,11 @@ def _run_open(model: Aircraft, plant: _Plant, cases: list[_Case], time: np.ndarr
     # its scenarios; the kept demand H u of each distinct (H, command), one product over
     # the kept rows (row by row the blocks' product: bit-identical to main's staged copies
     # on 1900 benchmark runs), and for H = I the pilot history itself
-    Kc = [cases[first[u]].command.evaluate(tk, surfaces)
-          for u in range(U)]
+    Kc = [cases[first[u]].command.evaluate(tk, surfaces) for u in range(U)]
     Kd: dict[tuple[int, int], np.ndarray] = {}
-    hts = np.empty(S, object)
+    hts: list[np.ndarray | None] = []                # Hᵀ per scenario (None: H = I)
     for HT, r0, r1, _ in hruns:
-        hts[r0:r1] = [HT] * (r1 - r0)
+        hts += [HT] * (r1 - r0)
     out: list[SimulationResult] = [None] * S  # type: ignore[list-item]  # every slot is filled below
     for s, c in enumerate(cases):
         pil, HT = Kc[int(cid[s])], hts[s]
@@ -1304,8 +1303,9 @@ def _finish(model: Aircraft, case: _Case, raw: dict[str, np.ndarray], time: np.n
             dt: float, kept: slice = slice(None),
             use: tuple[LimitUse, ...] | None = None, own_time: bool = True
             ) -> SimulationResult:
-    """The result of one run from its kept histories ``raw``; with ``own_time=False`` the
-    (read-only) ``time`` is the result's own, shared with the other runs of a batch."""
+    """The result of one run from its kept histories ``raw``.  The result's ``time`` is a
+    read-only copy of ``time``, or with ``own_time=False`` ``time`` itself (made read-only:
+    one grid shared by the runs of a batch)."""
     lo, hi = (np.asarray(v, float) for v in model.limits_deg)
     if use is None:                                 # at the full rate
         use = _limit_use(time, raw["demand"], raw["rate_hit"], lo, hi,
