@@ -61,17 +61,19 @@ def scenario_list(count: int) -> list[Scenario]:
 def separate(ac: Aircraft, runs: list[Scenario], t_final: float, keep: str = "all",
              every: int = 1) -> list[object]:
     """The same scenarios as separate ``simulate`` calls, keeping what ``simulate_many``
-    keeps: every result, every ``every``-th sample of each history (copies), or the
-    limit use and the final state (``keep="summary"``)."""
+    keeps: every result, every ``every``-th sample of each distinct history (copies), or
+    the limit use and the final state (``keep="summary"``)."""
     out: list[object] = []
     for sc in runs:
         r = aeroftc.simulate(ac, sc.command, failed=sc.failed, H=sc.law, t_final=t_final)
         if keep == "summary":
             out.append((r.limit_use, r.states[-1].copy()))
         elif every > 1:
-            out.append((r.limit_use, *(a[::every].copy() for a in (
-                r.time, r.states, r.outputs, r.pilot_deg, r.feedback_deg, r.demand_deg,
-                r.deflection_deg))))
+            # each distinct array once (outputs are the states when C = I, the demand is
+            # the pilot when H = I, ...), as simulate_many keeps them
+            arrays = {id(a): a for a in (r.time, r.states, r.outputs, r.pilot_deg,
+                                         r.feedback_deg, r.demand_deg, r.deflection_deg)}
+            out.append((r.limit_use, *(a[::every].copy() for a in arrays.values())))
         else:
             out.append(r)
     return out
