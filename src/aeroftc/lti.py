@@ -859,6 +859,91 @@ def _modal_form(ss: StateSpaceData) -> tuple[np.ndarray, ...]:
     return best
 
 
+_TREVC: list[Any] = []  # [the LAPACK dtrevc entry point, or None], looked up once
+
+
+def _lapack_trevc() -> Any:
+    """LAPACK ``dtrevc`` (eigenvectors of a quasi-triangular matrix), or None.
+
+    scipy does not wrap it in ``scipy.linalg.lapack``; its Cython LAPACK table
+    (``scipy.linalg.cython_lapack``, the function pointers scipy itself is linked with)
+    has it, called here through ctypes.  None if that table or entry is missing.
+    """
+    if not _TREVC:
+        fn: Any = None
+        try:
+            import ctypes
+
+            import scipy.linalg.cython_lapack as cython_lapack
+
+            capsule = cython_lapack.__pyx_capi__["dtrevc"]  # Cython's C-API table
+            api = ctypes.pythonapi
+            api.PyCapsule_GetName.restype = ctypes.c_char_p
+            api.PyCapsule_GetName.argtypes = [ctypes.py_object]
+            api.PyCapsule_GetPointer.restype = ctypes.c_void_p
+            api.PyCapsule_GetPointer.argtypes = [ctypes.py_object, ctypes.c_char_p]
+            name = api.PyCapsule_GetName(capsule)
+            # void dtrevc(char*, char*, int*, int*, double*, int*, double*, int*, double*,
+            #             int*, int*, int*, double*, int*): every argument by address
+            if name is not None and name.count(b"*") == 14:
+                ptr = api.PyCapsule_GetPointer(capsule, name)
+                fn = ctypes.CFUNCTYPE(None, *([ctypes.c_void_p] * 14))(ptr)
+        except (ImportError, KeyError, AttributeError, TypeError, ValueError, OSError):
+            fn = None
+        _TREVC.append(fn)
+    return _TREVC[0]
+
+
+def _quasi_triangular_eig(T: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, int]:
+    """Eigenvalues and right eigenvectors of a real quasi-triangular ``T`` in Schur canonical
+    form (2x2 blocks ``[[a, b], [c, a]]``, ``bc < 0``), as LAPACK ``dgeev`` returns them.
+
+    ``(wr, wi, vr, info)``: a complex pair ``a ± iβ`` (β > 0) at columns j, j+1 has the
+    eigenvectors ``vr[:, j] ± i vr[:, j+1]``; each eigenvector has unit 2-norm.  By back
+    substitution on ``T`` itself (LAPACK ``dtrevc``, O(n³/3)), which ``dgeev`` also ends
+    with after reducing the (already triangular) matrix to Hessenberg form and running
+    the QR iteration again: at n = 500 about 7 ms instead of 25–70 ms.  Without
+    ``dtrevc`` (:func:`_lapack_trevc`), ``dgeev``.
+    """
+    n = T.shape[0]
+    trevc = _lapack_trevc()
+    if trevc is None or n == 0:
+        wr, wi, _, vr, info = scipy.linalg.lapack.dgeev(T, compute_vl=0)
+        return wr, wi, vr, int(info)
+    import ctypes
+
+    t = np.asfortranarray(T, dtype=float)
+    vr = np.zeros((n, n), order="F")
+    vl = np.zeros((1, 1), order="F")
+    work = np.zeros(3 * n)
+    select = np.zeros(1, dtype=np.intc)
+    nn, one, mm, used, info = (ctypes.c_int(n), ctypes.c_int(1), ctypes.c_int(n),
+                               ctypes.c_int(0), ctypes.c_int(0))
+    side, howmny = ctypes.c_char(b"R"), ctypes.c_char(b"A")
+    ref = ctypes.byref
+    trevc(ref(side), ref(howmny), select.ctypes.data, ref(nn), t.ctypes.data, ref(nn),
+          vl.ctypes.data, ref(one), vr.ctypes.data, ref(nn), ref(mm), ref(used),
+          work.ctypes.data, ref(info))
+    if info.value != 0 or used.value != n:
+        return np.zeros(n), np.zeros(n), vr, info.value or -1
+    # the eigenvalues as dtrevc takes them from the standardised blocks
+    wr = np.diag(T).copy()
+    wi = np.zeros(n)
+    starts, sizes = _block_starts(T)
+    j2 = np.array([k for k, z in zip(starts, sizes, strict=True) if z == 2], dtype=int)
+    if j2.size:
+        beta = np.sqrt(np.abs(T[j2, j2 + 1])) * np.sqrt(np.abs(T[j2 + 1, j2]))
+        wi[j2], wi[j2 + 1] = beta, -beta
+    # unit 2-norm eigenvectors (dtrevc scales the largest entry to 1): ‖x + iy‖ = 1 per pair
+    norm = np.sqrt(np.einsum("ij,ij->j", vr, vr))
+    if j2.size:
+        pair = np.sqrt(norm[j2] ** 2 + norm[j2 + 1] ** 2)
+        norm[j2], norm[j2 + 1] = pair, pair
+    with np.errstate(divide="ignore", invalid="ignore"):
+        vr /= norm[None, :]
+    return wr, wi, np.ascontiguousarray(vr), 0
+
+
 def _modal_terms(T: np.ndarray, Bt: np.ndarray, Ct: np.ndarray, label: np.ndarray
                  ) -> tuple[np.ndarray, ...]:
     """:func:`_modal_form` of ``(T, B̃, C̃)``, the diagonal blocks labelled ``≥ 0`` kept
@@ -892,10 +977,9 @@ def _modal_terms(T: np.ndarray, Bt: np.ndarray, Ct: np.ndarray, label: np.ndarra
                 return bad
             kc += size
         Bt, Ct = Q.T @ Bt, Ct @ Q
-    # LAPACK dgeev: a pair a ± ib is stored at j, j+1 with vr[:, j] ± i vr[:, j+1] its
-    # (unit) eigenvectors
+    # a pair a ± ib is stored at j, j+1 with vr[:, j] ± i vr[:, j+1] its eigenvectors
     if kc < n:
-        wr, wi, _, vr, info = scipy.linalg.lapack.dgeev(T[kc:, kc:], compute_vl=0)
+        wr, wi, vr, info = _quasi_triangular_eig(T[kc:, kc:])
     else:
         wr, wi, vr, info = np.zeros(0), np.zeros(0), np.zeros((0, 0)), 0
     lam = wr + 1j * wi
