@@ -52,6 +52,7 @@ from typing import Any
 
 import numpy as np
 import scipy.linalg
+import scipy.linalg.blas
 
 from ._validation import describe, finite_matrix, finite_vector, real_array, real_number
 from .errors import LoopError, type_error
@@ -537,6 +538,8 @@ def _refined_response(ss: StateSpaceData, s: np.ndarray, steps: int = 2) -> np.n
     return out
 
 
+_DGEMM: Any = scipy.linalg.blas.dgemm
+
 _FORM_CACHE: dict[tuple[str, int], tuple[tuple[object, ...], tuple[Any, ...]]] = {}
 
 
@@ -680,38 +683,66 @@ def _rmul(M: np.ndarray, X: np.ndarray) -> np.ndarray:
     return (M @ Xc.view(float)).view(complex)
 
 
-def _tri_solve(T: np.ndarray, X: np.ndarray, sv: np.ndarray,
+def _rmul_add(M: np.ndarray, X: np.ndarray, Y: np.ndarray) -> None:
+    """In place ``Y += M X``: M real, X and Y complex row blocks of one C-ordered array.
+
+    One BLAS ``dgemm`` with β = 1 on the transposed float views (a C-ordered row block
+    is a Fortran-ordered matrix transposed), so no temporary the size of ``Y`` is
+    allocated and ``Y`` is read and written once.
+    """
+    Yf = Y.view(float).T
+    Xf = X.view(float).T
+    if Yf.flags.f_contiguous and Xf.flags.f_contiguous:
+        res = _DGEMM(1.0, Xf, M.T, beta=1.0, c=Yf, overwrite_c=1)
+        if not np.shares_memory(res, Y):  # f2py copied c (not expected for these views)
+            Yf[...] = res
+        return
+    Y += _rmul(M, X)
+
+
+def _tri_solve(T: np.ndarray, X: np.ndarray, s: np.ndarray,
                blocks: list[tuple[int, int]], b0: int, b1: int) -> None:
     """In place: rows of diagonal blocks b0..b1-1 of X ← (sI − T)⁻¹ X (rows below solved).
 
+    ``X`` has shape (n, r·N): column ``j N + f`` is right-hand side j at frequency ``s[f]``.
     Recursive halving: solve the lower half, subtract its coupling from the upper
-    half's right-hand sides with one real matrix product, solve the upper half.  Memory
-    traffic O(n log n) rows instead of O(n · block) for row-by-row updates.
+    half's right-hand sides with one real matrix product (in place, :func:`_rmul_add`),
+    solve the upper half.  Memory traffic O(n log n) rows instead of O(n · block) for
+    row-by-row updates.  A diagonal block's inverse is formed once per frequency and
+    applied to the r right-hand sides by multiplication: for a 2x2 block
+    ``[[a, b], [c, d]]`` with ``δ = (s − a)(s − d) − bc``,
+    ``(sI − T_kk)⁻¹ = [[s − d, b], [c, s − a]] / δ``.
     """
     if b1 - b0 <= 4:
+        Nf = s.size
+        end = blocks[b1 - 1][0] + blocks[b1 - 1][1]
         for q in range(b1 - 1, b0 - 1, -1):
             st, sz = blocks[q]
-            end = blocks[b1 - 1][0] + blocks[b1 - 1][1]
             acc = X[st:st + sz]
             if st + sz < end:
                 acc = acc + _rmul(T[st:st + sz, st + sz:end], X[st + sz:end])
+            a3 = acc.reshape(sz, -1, Nf)
+            x3 = X[st:st + sz].reshape(sz, -1, Nf)
             if sz == 1:
-                X[st] = acc[0] / (sv - T[st, st])
+                if a3.shape[1] == 1:
+                    np.divide(a3[0], s - T[st, st], out=x3[0])
+                else:
+                    np.multiply(a3[0], 1.0 / (s - T[st, st]), out=x3[0])
             else:
-                a, b = T[st, st], T[st, st + 1]
-                cc, d = T[st + 1, st], T[st + 1, st + 1]
-                sa, sd = sv - a, sv - d
-                det = sa * sd - b * cc
-                x0 = (sd * acc[0] + b * acc[1]) / det
-                X[st + 1] = (cc * acc[0] + sa * acc[1]) / det
-                X[st] = x0
+                sa, sd = s - T[st, st], s - T[st + 1, st + 1]
+                inv = 1.0 / (sa * sd - T[st, st + 1] * T[st + 1, st])
+                # acc may be X's own rows: both results before either is stored
+                x0 = a3[0] * (sd * inv) + a3[1] * (T[st, st + 1] * inv)
+                x1 = a3[0] * (T[st + 1, st] * inv) + a3[1] * (sa * inv)
+                x3[0] = x0
+                x3[1] = x1
         return
     mid = (b0 + b1) // 2
-    _tri_solve(T, X, sv, blocks, mid, b1)
+    _tri_solve(T, X, s, blocks, mid, b1)
     i0, im = blocks[b0][0], blocks[mid][0]
     i1 = blocks[b1 - 1][0] + blocks[b1 - 1][1]
-    X[i0:im] += _rmul(T[i0:im, im:i1], X[im:i1])
-    _tri_solve(T, X, sv, blocks, b0, mid)
+    _rmul_add(T[i0:im, im:i1], X[im:i1], X[i0:im])
+    _tri_solve(T, X, s, blocks, b0, mid)
 
 
 #: complex entries of the right-hand-side block X solved at once by :func:`_schur_response`
@@ -747,10 +778,9 @@ def _schur_response(ss: StateSpaceData, s: np.ndarray) -> np.ndarray:
     for lo in range(0, N, chunk):
         sc = s[lo:lo + chunk]
         Nc = sc.size
-        sv = np.tile(sc, r)  # column j*Nc + f holds frequency f of right-hand side j
         X = np.empty((n, r * Nc), dtype=complex)  # right-hand sides, overwritten by X
         X.reshape(n, r, Nc)[:] = R[:, :, None]
-        _tri_solve(T, X, sv, blocks, 0, len(blocks))
+        _tri_solve(T, X, sc, blocks, 0, len(blocks))
         out[:, :, lo:lo + Nc] = _rmul(Lm, X).reshape(Lm.shape[0], r, Nc)
     return out.transpose(1, 0, 2) if dual else out
 
@@ -1049,8 +1079,9 @@ def _modal_ok(ss: StateSpaceData, n_points: int) -> bool:
 
 #: :func:`evaluate` keeps the modal engine's value at a point while the sum over the poles
 #: can have lost at most ``eps · max|terms| ≤ _MODAL_RTOL · max|G|`` there to cancellation
-#: (the terms' sizes from one more real product ``|Kt|·|W|``; in the roll-off of a strictly
-#: proper system of relative degree r the terms decay like 1/s and their sum like 1/s^r).
+#: (the terms' sizes bounded by one real matrix-vector product ``k·|W|``, ``k`` the largest
+#: ``|Kt|`` per mode; in the roll-off of a strictly proper system of relative degree r the
+#: terms decay like 1/s and their sum like 1/s^r).
 #: Elsewhere the Schur engine solves those points.
 _MODAL_RTOL = 1e-11
 _MODAL_CANCEL = float(np.finfo(float).eps) / _MODAL_RTOL
@@ -1058,11 +1089,15 @@ _MODAL_CANCEL = float(np.finfo(float).eps) / _MODAL_RTOL
 
 def _modal_response(ss: StateSpaceData, s: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """``C̃ (sI − T)⁻¹ B̃`` for all s from the real modal form (:func:`_modal_form`), and at
-    each s the largest entry of ``|Kt|·|W|`` (the size of the terms that are summed).
+    each s a bound on the size of the terms that are summed.
 
     One real-times-complex matrix product ``Kt (p m × n) · W (n × N)`` with the
     weights ``W`` = 1/(s − λ), (s − a)/((s − λ)(s − λ̄)), b/((s − λ)(s − λ̄)):
     O(n p m) per frequency instead of the back substitution's O(n² min(p, m)).
+
+    The bound is ``Σ_k max_ij |Kt_ij,k| |W_k|`` (one matrix-vector product), at least
+    ``max_ij Σ_k |Kt_ij,k| |W_k|`` (which the rounding error of every entry's sum is at
+    most ``n eps`` times), for ``p m`` times less work than that product of magnitudes.
     """
     lr, a, b, Kt, _, D, ChD, BhD = _cached_form("modal", ss, _modal_form)
     nr, npair = lr.size, a.size
@@ -1070,7 +1105,7 @@ def _modal_response(ss: StateSpaceData, s: np.ndarray) -> tuple[np.ndarray, np.n
     p, m = ss.n_outputs, ss.n_inputs
     out = np.empty((p * m, s.size), dtype=complex)
     size = np.zeros(s.size)
-    Kabs = np.abs(Kt)
+    kmax = np.abs(Kt).max(axis=0) if Kt.size else np.zeros(n)
     chunk = max(1, int(_X_ENTRIES // max(1, n)))
     for lo in range(0, s.size, chunk):
         sc = s[lo:lo + chunk]
@@ -1084,7 +1119,7 @@ def _modal_response(ss: StateSpaceData, s: np.ndarray) -> tuple[np.ndarray, np.n
         np.multiply(q, b[:, None], out=Wb)
         Wa *= q
         out[:, lo:lo + sc.size] = _rmul(Kt, W)
-        size[lo:lo + sc.size] = np.max(Kabs @ np.abs(W), axis=0) if Kabs.size else 0.0
+        size[lo:lo + sc.size] = kmax @ np.abs(W)
     G = out.reshape(p, m, s.size)
     if D.size:
         # the clusters: back substitution on their quasi-triangular block D, all s at once
@@ -1093,7 +1128,7 @@ def _modal_response(ss: StateSpaceData, s: np.ndarray) -> tuple[np.ndarray, np.n
         blocks = list(zip(st.tolist(), sz.tolist(), strict=True))
         X = np.empty((kc, m * s.size), dtype=complex)
         X.reshape(kc, m, s.size)[:] = BhD[:, :, None]
-        _tri_solve(D, X, np.tile(s, m), blocks, 0, len(blocks))
+        _tri_solve(D, X, s, blocks, 0, len(blocks))
         G += _rmul(ChD, X).reshape(p, m, s.size)
     return G, size
 
