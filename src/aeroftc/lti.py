@@ -464,8 +464,9 @@ def evaluate(sys: object, x: object, *, method: str = "auto") -> np.ndarray:
             return out
         engine = _engine(ss, method, s.size)
         if engine == "modal":
-            G, size = _modal_response(ss, s)
-            out += G
+            _, size = _modal_response(ss, s, out)
+            if ss.D.any():
+                out += ss.D[:, :, None]
             # a-posteriori check: the sum over the poles loses about eps · Σ|terms| to
             # cancellation (in the roll-off of a strictly proper system the terms decay like
             # 1/s while their sum decays like 1/s^r); where that exceeds what the Schur
@@ -1087,9 +1088,14 @@ _MODAL_RTOL = 1e-11
 _MODAL_CANCEL = float(np.finfo(float).eps) / _MODAL_RTOL
 
 
-def _modal_response(ss: StateSpaceData, s: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+def _modal_response(ss: StateSpaceData, s: np.ndarray, out: np.ndarray | None = None
+                    ) -> tuple[np.ndarray, np.ndarray]:
     """``C̃ (sI − T)⁻¹ B̃`` for all s from the real modal form (:func:`_modal_form`), and at
     each s a bound on the size of the terms that are summed.
+
+    Written into ``out`` (complex, C-ordered, shape (p, m, N)) when given: the matrix
+    product lands there directly (no temporary of the result's size: on this machine
+    the page faults of fresh temporaries cost more than the product at n = 20, 8 × 8).
 
     One real-times-complex matrix product ``Kt (p m × n) · W (n × N)`` with the
     weights ``W`` = 1/(s − λ), (s − a)/((s − λ)(s − λ̄)), b/((s − λ)(s − λ̄)):
@@ -1103,7 +1109,9 @@ def _modal_response(ss: StateSpaceData, s: np.ndarray) -> tuple[np.ndarray, np.n
     nr, npair = lr.size, a.size
     n = nr + 2 * npair
     p, m = ss.n_outputs, ss.n_inputs
-    out = np.empty((p * m, s.size), dtype=complex)
+    if out is None:
+        out = np.empty((p, m, s.size), dtype=complex)
+    flat = out.reshape(p * m, s.size)  # a view: out is C-ordered
     size = np.zeros(s.size)
     kmax = np.abs(Kt).max(axis=0) if Kt.size else np.zeros(n)
     chunk = max(1, int(_X_ENTRIES // max(1, n)))
@@ -1118,9 +1126,9 @@ def _modal_response(ss: StateSpaceData, s: np.ndarray) -> tuple[np.ndarray, np.n
         np.reciprocal(q, out=q)
         np.multiply(q, b[:, None], out=Wb)
         Wa *= q
-        out[:, lo:lo + sc.size] = _rmul(Kt, W)
+        np.matmul(Kt, W.view(float), out=flat[:, lo:lo + sc.size].view(float))
         size[lo:lo + sc.size] = kmax @ np.abs(W)
-    G = out.reshape(p, m, s.size)
+    G = out
     if D.size:
         # the clusters: back substitution on their quasi-triangular block D, all s at once
         kc = D.shape[0]
