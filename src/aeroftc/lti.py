@@ -691,10 +691,9 @@ def _rmul_add(M: np.ndarray, X: np.ndarray, Y: np.ndarray) -> None:
     is a Fortran-ordered matrix transposed), so no temporary the size of ``Y`` is
     allocated and ``Y`` is read and written once.
     """
-    Yf = Y.view(float).T
-    Xf = X.view(float).T
-    if Yf.flags.f_contiguous and Xf.flags.f_contiguous:
-        res = _DGEMM(1.0, Xf, M.T, beta=1.0, c=Yf, overwrite_c=1)
+    if Y.flags.c_contiguous and X.flags.c_contiguous:
+        Yf = Y.view(float).T
+        res = _DGEMM(1.0, X.view(float).T, M.T, beta=1.0, c=Yf, overwrite_c=1)
         if not np.shares_memory(res, Y):  # f2py copied c (not expected for these views)
             Yf[...] = res
         return
