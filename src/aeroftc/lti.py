@@ -855,7 +855,8 @@ def _modal_form(ss: StateSpaceData) -> tuple[np.ndarray, ...]:
     states) are brought together at the top of the Schur form (LAPACK ``dtrsen``,
     orthogonal) and kept as one diagonal block ``D`` each, decoupled from the blocks
     above by a Sylvester equation (``dtrsyl``).  Every other eigenvalue gets its
-    eigenvector (``dgeev`` on the trailing quasi-triangular block, extended to the
+    eigenvector (:func:`_quasi_triangular_eig`, LAPACK ``dtrevc``, on the trailing
+    quasi-triangular block, extended to the
     clusters' rows by one solve): per real eigenvalue ``λ`` the eigenvector; per complex
     pair ``a ± ib`` (b > 0) the real and imaginary parts ``x, y`` of the unit eigenvector
     of ``a + ib``, so that ``T [x y] = [x y] [[a, b], [−b, a]]`` (one scale for both
