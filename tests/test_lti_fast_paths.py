@@ -53,7 +53,7 @@ def _check_eigenvectors(T: np.ndarray, wr: np.ndarray, wi: np.ndarray, vr: np.nd
         j += step
 
 
-@given(st.integers(1, 40), st.integers(0, 10_000))
+@given(st.integers(1, 80), st.integers(0, 10_000))
 @settings(max_examples=25, deadline=None)
 def test_schur_eigenvectors_satisfy_their_definition(n: int, seed: int) -> None:
     rng = np.random.default_rng(seed)
@@ -63,11 +63,27 @@ def test_schur_eigenvectors_satisfy_their_definition(n: int, seed: int) -> None:
     _check_eigenvectors(T, wr, wi, vr)
 
 
+@given(st.integers(1, 40), st.integers(0, 10_000))
+@settings(max_examples=25, deadline=None)
+def test_dtrevc_eigenvectors_at_every_size(n: int, seed: int) -> None:
+    # dtrevc itself also below _TREVC_MIN (where dgeev is used for speed)
+    rng = np.random.default_rng(seed)
+    T, _ = scipy.linalg.schur(rng.normal(size=(n, n)), output="real")
+    old = lti._TREVC_MIN
+    try:
+        lti._TREVC_MIN = 0
+        wr, wi, vr, info = lti._quasi_triangular_eig(T)
+    finally:
+        lti._TREVC_MIN = old
+    assert info == 0
+    _check_eigenvectors(T, wr, wi, vr)
+
+
 def test_schur_eigenvectors_use_dtrevc_and_the_dgeev_fallback_agrees(
         monkeypatch: pytest.MonkeyPatch) -> None:
     assert lti._lapack_trevc() is not None  # scipy's cython_lapack table has dtrevc
     rng = np.random.default_rng(3)
-    T, _ = scipy.linalg.schur(rng.normal(size=(30, 30)), output="real")
+    T, _ = scipy.linalg.schur(rng.normal(size=(60, 60)), output="real")
     monkeypatch.setattr(lti, "_TREVC", [None])
     wr, wi, vr, info = lti._quasi_triangular_eig(T)
     assert info == 0
@@ -88,7 +104,11 @@ def test_schur_eigenvectors_of_repeated_and_decoupled_eigenvalues() -> None:
     T[:2, :2] = T[2:4, 2:4] = [[-1.0, 2.0], [-2.0, -1.0]]
     T[4, 4] = T[5, 5] = -3.0
     T[0, 4] = 0.5
-    wr, wi, vr, info = lti._quasi_triangular_eig(T)
+    lti._TREVC_MIN, old = 0, lti._TREVC_MIN
+    try:
+        wr, wi, vr, info = lti._quasi_triangular_eig(T)
+    finally:
+        lti._TREVC_MIN = old
     assert info == 0
     _check_eigenvectors(T, wr, wi, vr)
 

@@ -925,6 +925,11 @@ def _lapack_trevc() -> Any:
     return _TREVC[0]
 
 
+#: below this many states ``dgeev`` is faster than the ctypes call of ``dtrevc`` (measured,
+#: one thread: 0.017 vs 0.046 ms at n = 20, 0.033 vs 0.055 at 30, 0.092 vs 0.080 at 50)
+_TREVC_MIN = 40
+
+
 def _quasi_triangular_eig(T: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, int]:
     """Eigenvalues and right eigenvectors of a real quasi-triangular ``T`` in Schur canonical
     form (2x2 blocks ``[[a, b], [c, a]]``, ``bc < 0``), as LAPACK ``dgeev`` returns them.
@@ -933,12 +938,12 @@ def _quasi_triangular_eig(T: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.nda
     eigenvectors ``vr[:, j] ± i vr[:, j+1]``; each eigenvector has unit 2-norm.  By back
     substitution on ``T`` itself (LAPACK ``dtrevc``, O(n³/3)), which ``dgeev`` also ends
     with after reducing the (already triangular) matrix to Hessenberg form and running
-    the QR iteration again: at n = 500 about 7 ms instead of 25–70 ms.  Without
-    ``dtrevc`` (:func:`_lapack_trevc`), ``dgeev``.
+    the QR iteration again: at n = 500 about 7 ms instead of 25–70 ms.  Below
+    ``_TREVC_MIN`` states, or without ``dtrevc`` (:func:`_lapack_trevc`), ``dgeev``.
     """
     n = T.shape[0]
-    trevc = _lapack_trevc()
-    if trevc is None or n == 0:
+    trevc = _lapack_trevc() if n >= _TREVC_MIN else None
+    if trevc is None:
         wr, wi, _, vr, info = scipy.linalg.lapack.dgeev(T, compute_vl=0)
         return wr, wi, vr, int(info)
     import ctypes
