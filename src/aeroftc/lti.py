@@ -595,17 +595,13 @@ _EPS = float(np.finfo(float).eps)
 
 def _schur_eigenvalues(T: np.ndarray) -> np.ndarray:
     """Eigenvalues of a real quasi-triangular ``T`` in the order of its diagonal."""
-    n = T.shape[0]
     lam = np.diag(T).astype(complex)
-    k = 0
-    while k < n - 1:
-        if T[k + 1, k] != 0:
-            a, b, c, d = T[k, k], T[k, k + 1], T[k + 1, k], T[k + 1, k + 1]
-            root = np.sqrt(complex((a - d) ** 2 / 4 + b * c))
-            lam[k], lam[k + 1] = (a + d) / 2 + root, (a + d) / 2 - root
-            k += 2
-        else:
-            k += 1
+    starts, sizes = _block_starts(T)
+    k = np.array([st for st, sz in zip(starts, sizes, strict=True) if sz == 2], dtype=int)
+    if k.size:
+        a, b, c, d = T[k, k], T[k, k + 1], T[k + 1, k], T[k + 1, k + 1]
+        root = np.sqrt(((a - d) ** 2 / 4 + b * c).astype(complex))
+        lam[k], lam[k + 1] = (a + d) / 2 + root, (a + d) / 2 - root
     return lam
 
 
@@ -807,13 +803,20 @@ def _block_starts(T: np.ndarray) -> tuple[list[int], list[int]]:
     """Starts and sizes (1 or 2) of the diagonal blocks of the quasi-triangular ``T``: a 2x2
     block starts where the subdiagonal is non-zero."""
     n = T.shape[0]
+    if n == 0:
+        return [], []
     sub = np.concatenate([np.diag(T, -1) != 0, [False]])
-    starts = []
+    if not (sub[:-1] & sub[1:]).any():
+        # no two adjacent non-zeros (every Schur form): row k starts a block unless the
+        # subdiagonal entry above it opened a 2x2 block
+        starts = np.flatnonzero(~np.concatenate([[False], sub[:-1]]))
+        return starts.tolist(), np.diff(np.append(starts, n)).tolist()
+    starts_: list[int] = []
     k = 0
     while k < n:
-        starts.append(k)
+        starts_.append(k)
         k += 2 if sub[k] else 1
-    return starts, np.diff(starts + [n]).tolist()
+    return starts_, np.diff(starts_ + [n]).tolist()
 
 
 def _diagonal_blocks(T: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
