@@ -52,6 +52,7 @@ from typing import Any
 
 import numpy as np
 import scipy.linalg
+import scipy.linalg.blas
 
 from ._validation import describe, finite_matrix, finite_vector, real_array, real_number
 from .errors import LoopError, type_error
@@ -463,8 +464,9 @@ def evaluate(sys: object, x: object, *, method: str = "auto") -> np.ndarray:
             return out
         engine = _engine(ss, method, s.size)
         if engine == "modal":
-            G, size = _modal_response(ss, s)
-            out += G
+            _, size = _modal_response(ss, s, out)
+            if ss.D.any():
+                out += ss.D[:, :, None]
             # a-posteriori check: the sum over the poles loses about eps · Σ|terms| to
             # cancellation (in the roll-off of a strictly proper system the terms decay like
             # 1/s while their sum decays like 1/s^r); where that exceeds what the Schur
@@ -537,6 +539,8 @@ def _refined_response(ss: StateSpaceData, s: np.ndarray, steps: int = 2) -> np.n
     return out
 
 
+_DGEMM: Any = scipy.linalg.blas.dgemm
+
 _FORM_CACHE: dict[tuple[str, int], tuple[tuple[object, ...], tuple[Any, ...]]] = {}
 
 
@@ -591,17 +595,13 @@ _EPS = float(np.finfo(float).eps)
 
 def _schur_eigenvalues(T: np.ndarray) -> np.ndarray:
     """Eigenvalues of a real quasi-triangular ``T`` in the order of its diagonal."""
-    n = T.shape[0]
     lam = np.diag(T).astype(complex)
-    k = 0
-    while k < n - 1:
-        if T[k + 1, k] != 0:
-            a, b, c, d = T[k, k], T[k, k + 1], T[k + 1, k], T[k + 1, k + 1]
-            root = np.sqrt(complex((a - d) ** 2 / 4 + b * c))
-            lam[k], lam[k + 1] = (a + d) / 2 + root, (a + d) / 2 - root
-            k += 2
-        else:
-            k += 1
+    starts, sizes = _block_starts(T)
+    k = np.array([st for st, sz in zip(starts, sizes, strict=True) if sz == 2], dtype=int)
+    if k.size:
+        a, b, c, d = T[k, k], T[k, k + 1], T[k + 1, k], T[k + 1, k + 1]
+        root = np.sqrt(((a - d) ** 2 / 4 + b * c).astype(complex))
+        lam[k], lam[k + 1] = (a + d) / 2 + root, (a + d) / 2 - root
     return lam
 
 
@@ -680,38 +680,65 @@ def _rmul(M: np.ndarray, X: np.ndarray) -> np.ndarray:
     return (M @ Xc.view(float)).view(complex)
 
 
-def _tri_solve(T: np.ndarray, X: np.ndarray, sv: np.ndarray,
+def _rmul_add(M: np.ndarray, X: np.ndarray, Y: np.ndarray) -> None:
+    """In place ``Y += M X``: M real, X and Y complex row blocks of one C-ordered array.
+
+    One BLAS ``dgemm`` with β = 1 on the transposed float views (a C-ordered row block
+    is a Fortran-ordered matrix transposed), so no temporary the size of ``Y`` is
+    allocated and ``Y`` is read and written once.
+    """
+    if Y.flags.c_contiguous and X.flags.c_contiguous:
+        Yf = Y.view(float).T
+        res = _DGEMM(1.0, X.view(float).T, M.T, beta=1.0, c=Yf, overwrite_c=1)
+        if not np.shares_memory(res, Y):  # f2py copied c (not expected for these views)
+            Yf[...] = res
+        return
+    Y += _rmul(M, X)
+
+
+def _tri_solve(T: np.ndarray, X: np.ndarray, s: np.ndarray,
                blocks: list[tuple[int, int]], b0: int, b1: int) -> None:
     """In place: rows of diagonal blocks b0..b1-1 of X ← (sI − T)⁻¹ X (rows below solved).
 
+    ``X`` has shape (n, r·N): column ``j N + f`` is right-hand side j at frequency ``s[f]``.
     Recursive halving: solve the lower half, subtract its coupling from the upper
-    half's right-hand sides with one real matrix product, solve the upper half.  Memory
-    traffic O(n log n) rows instead of O(n · block) for row-by-row updates.
+    half's right-hand sides with one real matrix product (in place, :func:`_rmul_add`),
+    solve the upper half.  Memory traffic O(n log n) rows instead of O(n · block) for
+    row-by-row updates.  A diagonal block's inverse is formed once per frequency and
+    applied to the r right-hand sides by multiplication: for a 2x2 block
+    ``[[a, b], [c, d]]`` with ``δ = (s − a)(s − d) − bc``,
+    ``(sI − T_kk)⁻¹ = [[s − d, b], [c, s − a]] / δ``.
     """
     if b1 - b0 <= 4:
+        Nf = s.size
+        end = blocks[b1 - 1][0] + blocks[b1 - 1][1]
         for q in range(b1 - 1, b0 - 1, -1):
             st, sz = blocks[q]
-            end = blocks[b1 - 1][0] + blocks[b1 - 1][1]
             acc = X[st:st + sz]
             if st + sz < end:
                 acc = acc + _rmul(T[st:st + sz, st + sz:end], X[st + sz:end])
+            a3 = acc.reshape(sz, -1, Nf)
+            x3 = X[st:st + sz].reshape(sz, -1, Nf)
             if sz == 1:
-                X[st] = acc[0] / (sv - T[st, st])
+                if a3.shape[1] == 1:
+                    np.divide(a3[0], s - T[st, st], out=x3[0])
+                else:
+                    np.multiply(a3[0], 1.0 / (s - T[st, st]), out=x3[0])
             else:
-                a, b = T[st, st], T[st, st + 1]
-                cc, d = T[st + 1, st], T[st + 1, st + 1]
-                sa, sd = sv - a, sv - d
-                det = sa * sd - b * cc
-                x0 = (sd * acc[0] + b * acc[1]) / det
-                X[st + 1] = (cc * acc[0] + sa * acc[1]) / det
-                X[st] = x0
+                sa, sd = s - T[st, st], s - T[st + 1, st + 1]
+                inv = 1.0 / (sa * sd - T[st, st + 1] * T[st + 1, st])
+                # acc may be X's own rows: both results before either is stored
+                x0 = a3[0] * (sd * inv) + a3[1] * (T[st, st + 1] * inv)
+                x1 = a3[0] * (T[st + 1, st] * inv) + a3[1] * (sa * inv)
+                x3[0] = x0
+                x3[1] = x1
         return
     mid = (b0 + b1) // 2
-    _tri_solve(T, X, sv, blocks, mid, b1)
+    _tri_solve(T, X, s, blocks, mid, b1)
     i0, im = blocks[b0][0], blocks[mid][0]
     i1 = blocks[b1 - 1][0] + blocks[b1 - 1][1]
-    X[i0:im] += _rmul(T[i0:im, im:i1], X[im:i1])
-    _tri_solve(T, X, sv, blocks, b0, mid)
+    _rmul_add(T[i0:im, im:i1], X[im:i1], X[i0:im])
+    _tri_solve(T, X, s, blocks, b0, mid)
 
 
 #: complex entries of the right-hand-side block X solved at once by :func:`_schur_response`
@@ -747,10 +774,9 @@ def _schur_response(ss: StateSpaceData, s: np.ndarray) -> np.ndarray:
     for lo in range(0, N, chunk):
         sc = s[lo:lo + chunk]
         Nc = sc.size
-        sv = np.tile(sc, r)  # column j*Nc + f holds frequency f of right-hand side j
         X = np.empty((n, r * Nc), dtype=complex)  # right-hand sides, overwritten by X
         X.reshape(n, r, Nc)[:] = R[:, :, None]
-        _tri_solve(T, X, sv, blocks, 0, len(blocks))
+        _tri_solve(T, X, sc, blocks, 0, len(blocks))
         out[:, :, lo:lo + Nc] = _rmul(Lm, X).reshape(Lm.shape[0], r, Nc)
     return out.transpose(1, 0, 2) if dual else out
 
@@ -777,13 +803,20 @@ def _block_starts(T: np.ndarray) -> tuple[list[int], list[int]]:
     """Starts and sizes (1 or 2) of the diagonal blocks of the quasi-triangular ``T``: a 2x2
     block starts where the subdiagonal is non-zero."""
     n = T.shape[0]
+    if n == 0:
+        return [], []
     sub = np.concatenate([np.diag(T, -1) != 0, [False]])
-    starts = []
+    if not (sub[:-1] & sub[1:]).any():
+        # no two adjacent non-zeros (every Schur form): row k starts a block unless the
+        # subdiagonal entry above it opened a 2x2 block
+        starts = np.flatnonzero(~np.concatenate([[False], sub[:-1]]))
+        return starts.tolist(), np.diff(np.append(starts, n)).tolist()
+    starts_: list[int] = []
     k = 0
     while k < n:
-        starts.append(k)
+        starts_.append(k)
         k += 2 if sub[k] else 1
-    return starts, np.diff(starts + [n]).tolist()
+    return starts_, np.diff(starts_ + [n]).tolist()
 
 
 def _diagonal_blocks(T: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -825,7 +858,8 @@ def _modal_form(ss: StateSpaceData) -> tuple[np.ndarray, ...]:
     states) are brought together at the top of the Schur form (LAPACK ``dtrsen``,
     orthogonal) and kept as one diagonal block ``D`` each, decoupled from the blocks
     above by a Sylvester equation (``dtrsyl``).  Every other eigenvalue gets its
-    eigenvector (``dgeev`` on the trailing quasi-triangular block, extended to the
+    eigenvector (:func:`_quasi_triangular_eig`, LAPACK ``dtrevc``, on the trailing
+    quasi-triangular block, extended to the
     clusters' rows by one solve): per real eigenvalue ``λ`` the eigenvector; per complex
     pair ``a ± ib`` (b > 0) the real and imaginary parts ``x, y`` of the unit eigenvector
     of ``a + ib``, so that ``T [x y] = [x y] [[a, b], [−b, a]]`` (one scale for both
@@ -857,6 +891,96 @@ def _modal_form(ss: StateSpaceData) -> tuple[np.ndarray, ...]:
             return grouped
         best = grouped if grouped[4] < best[4] else best
     return best
+
+
+_TREVC: list[Any] = []  # [the LAPACK dtrevc entry point, or None], looked up once
+
+
+def _lapack_trevc() -> Any:
+    """LAPACK ``dtrevc`` (eigenvectors of a quasi-triangular matrix), or None.
+
+    scipy does not wrap it in ``scipy.linalg.lapack``; its Cython LAPACK table
+    (``scipy.linalg.cython_lapack``, the function pointers scipy itself is linked with)
+    has it, called here through ctypes.  None if that table or entry is missing.
+    """
+    if not _TREVC:
+        fn: Any = None
+        try:
+            import ctypes
+
+            import scipy.linalg.cython_lapack as cython_lapack
+
+            capsule = cython_lapack.__pyx_capi__["dtrevc"]  # Cython's C-API table
+            api = ctypes.pythonapi
+            api.PyCapsule_GetName.restype = ctypes.c_char_p
+            api.PyCapsule_GetName.argtypes = [ctypes.py_object]
+            api.PyCapsule_GetPointer.restype = ctypes.c_void_p
+            api.PyCapsule_GetPointer.argtypes = [ctypes.py_object, ctypes.c_char_p]
+            name = api.PyCapsule_GetName(capsule)
+            # void dtrevc(char*, char*, int*, int*, double*, int*, double*, int*, double*,
+            #             int*, int*, int*, double*, int*): every argument by address
+            if name is not None and name.count(b"*") == 14:
+                ptr = api.PyCapsule_GetPointer(capsule, name)
+                fn = ctypes.CFUNCTYPE(None, *([ctypes.c_void_p] * 14))(ptr)
+        except (ImportError, KeyError, AttributeError, TypeError, ValueError, OSError):
+            fn = None
+        _TREVC.append(fn)
+    return _TREVC[0]
+
+
+#: below this many states ``dgeev`` is faster than the ctypes call of ``dtrevc`` (measured,
+#: one thread: 0.017 vs 0.046 ms at n = 20, 0.033 vs 0.055 at 30, 0.092 vs 0.080 at 50)
+_TREVC_MIN = 40
+
+
+def _quasi_triangular_eig(T: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, int]:
+    """Eigenvalues and right eigenvectors of a real quasi-triangular ``T`` in Schur canonical
+    form (2x2 blocks ``[[a, b], [c, a]]``, ``bc < 0``), as LAPACK ``dgeev`` returns them.
+
+    ``(wr, wi, vr, info)``: a complex pair ``a ± iβ`` (β > 0) at columns j, j+1 has the
+    eigenvectors ``vr[:, j] ± i vr[:, j+1]``; each eigenvector has unit 2-norm.  By back
+    substitution on ``T`` itself (LAPACK ``dtrevc``, O(n³/3)), which ``dgeev`` also ends
+    with after reducing the (already triangular) matrix to Hessenberg form and running
+    the QR iteration again: at n = 500 about 7 ms instead of 25–70 ms.  Below
+    ``_TREVC_MIN`` states, or without ``dtrevc`` (:func:`_lapack_trevc`), ``dgeev``.
+    """
+    n = T.shape[0]
+    trevc = _lapack_trevc() if n >= _TREVC_MIN else None
+    if trevc is None:
+        wr, wi, _, vr, info = scipy.linalg.lapack.dgeev(T, compute_vl=0)
+        return wr, wi, vr, int(info)
+    import ctypes
+
+    t = np.asfortranarray(T, dtype=float)
+    vr = np.zeros((n, n), order="F")
+    vl = np.zeros((1, 1), order="F")
+    work = np.zeros(3 * n)
+    select = np.zeros(1, dtype=np.intc)
+    nn, one, mm, used, info = (ctypes.c_int(n), ctypes.c_int(1), ctypes.c_int(n),
+                               ctypes.c_int(0), ctypes.c_int(0))
+    side, howmny = ctypes.c_char(b"R"), ctypes.c_char(b"A")
+    ref = ctypes.byref
+    trevc(ref(side), ref(howmny), select.ctypes.data, ref(nn), t.ctypes.data, ref(nn),
+          vl.ctypes.data, ref(one), vr.ctypes.data, ref(nn), ref(mm), ref(used),
+          work.ctypes.data, ref(info))
+    if info.value != 0 or used.value != n:
+        return np.zeros(n), np.zeros(n), vr, info.value or -1
+    # the eigenvalues as dtrevc takes them from the standardised blocks
+    wr = np.diag(T).copy()
+    wi = np.zeros(n)
+    starts, sizes = _block_starts(T)
+    j2 = np.array([k for k, z in zip(starts, sizes, strict=True) if z == 2], dtype=int)
+    if j2.size:
+        beta = np.sqrt(np.abs(T[j2, j2 + 1])) * np.sqrt(np.abs(T[j2 + 1, j2]))
+        wi[j2], wi[j2 + 1] = beta, -beta
+    # unit 2-norm eigenvectors (dtrevc scales the largest entry to 1): ‖x + iy‖ = 1 per pair
+    norm = np.sqrt(np.einsum("ij,ij->j", vr, vr))
+    if j2.size:
+        pair = np.sqrt(norm[j2] ** 2 + norm[j2 + 1] ** 2)
+        norm[j2], norm[j2 + 1] = pair, pair
+    with np.errstate(divide="ignore", invalid="ignore"):
+        vr /= norm[None, :]
+    return wr, wi, np.ascontiguousarray(vr), 0
 
 
 def _modal_terms(T: np.ndarray, Bt: np.ndarray, Ct: np.ndarray, label: np.ndarray
@@ -892,10 +1016,9 @@ def _modal_terms(T: np.ndarray, Bt: np.ndarray, Ct: np.ndarray, label: np.ndarra
                 return bad
             kc += size
         Bt, Ct = Q.T @ Bt, Ct @ Q
-    # LAPACK dgeev: a pair a ± ib is stored at j, j+1 with vr[:, j] ± i vr[:, j+1] its
-    # (unit) eigenvectors
+    # a pair a ± ib is stored at j, j+1 with vr[:, j] ± i vr[:, j+1] its eigenvectors
     if kc < n:
-        wr, wi, _, vr, info = scipy.linalg.lapack.dgeev(T[kc:, kc:], compute_vl=0)
+        wr, wi, vr, info = _quasi_triangular_eig(T[kc:, kc:])
     else:
         wr, wi, vr, info = np.zeros(0), np.zeros(0), np.zeros((0, 0)), 0
     lam = wr + 1j * wi
@@ -965,28 +1088,40 @@ def _modal_ok(ss: StateSpaceData, n_points: int) -> bool:
 
 #: :func:`evaluate` keeps the modal engine's value at a point while the sum over the poles
 #: can have lost at most ``eps · max|terms| ≤ _MODAL_RTOL · max|G|`` there to cancellation
-#: (the terms' sizes from one more real product ``|Kt|·|W|``; in the roll-off of a strictly
-#: proper system of relative degree r the terms decay like 1/s and their sum like 1/s^r).
+#: (the terms' sizes bounded by one real matrix-vector product ``k·|W|``, ``k`` the largest
+#: ``|Kt|`` per mode; in the roll-off of a strictly proper system of relative degree r the
+#: terms decay like 1/s and their sum like 1/s^r).
 #: Elsewhere the Schur engine solves those points.
 _MODAL_RTOL = 1e-11
 _MODAL_CANCEL = float(np.finfo(float).eps) / _MODAL_RTOL
 
 
-def _modal_response(ss: StateSpaceData, s: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+def _modal_response(ss: StateSpaceData, s: np.ndarray, out: np.ndarray | None = None
+                    ) -> tuple[np.ndarray, np.ndarray]:
     """``C̃ (sI − T)⁻¹ B̃`` for all s from the real modal form (:func:`_modal_form`), and at
-    each s the largest entry of ``|Kt|·|W|`` (the size of the terms that are summed).
+    each s a bound on the size of the terms that are summed.
+
+    Written into ``out`` (complex, C-ordered, shape (p, m, N)) when given: the matrix
+    product lands there directly (no temporary of the result's size: on this machine
+    the page faults of fresh temporaries cost more than the product at n = 20, 8 × 8).
 
     One real-times-complex matrix product ``Kt (p m × n) · W (n × N)`` with the
     weights ``W`` = 1/(s − λ), (s − a)/((s − λ)(s − λ̄)), b/((s − λ)(s − λ̄)):
     O(n p m) per frequency instead of the back substitution's O(n² min(p, m)).
+
+    The bound is ``Σ_k max_ij |Kt_ij,k| |W_k|`` (one matrix-vector product), at least
+    ``max_ij Σ_k |Kt_ij,k| |W_k|`` (which the rounding error of every entry's sum is at
+    most ``n eps`` times), for ``p m`` times less work than that product of magnitudes.
     """
     lr, a, b, Kt, _, D, ChD, BhD = _cached_form("modal", ss, _modal_form)
     nr, npair = lr.size, a.size
     n = nr + 2 * npair
     p, m = ss.n_outputs, ss.n_inputs
-    out = np.empty((p * m, s.size), dtype=complex)
+    if out is None:
+        out = np.empty((p, m, s.size), dtype=complex)
+    flat = out.reshape(p * m, s.size)  # a view: out is C-ordered
     size = np.zeros(s.size)
-    Kabs = np.abs(Kt)
+    kmax = np.abs(Kt).max(axis=0) if Kt.size else np.zeros(n)
     chunk = max(1, int(_X_ENTRIES // max(1, n)))
     for lo in range(0, s.size, chunk):
         sc = s[lo:lo + chunk]
@@ -999,9 +1134,9 @@ def _modal_response(ss: StateSpaceData, s: np.ndarray) -> tuple[np.ndarray, np.n
         np.reciprocal(q, out=q)
         np.multiply(q, b[:, None], out=Wb)
         Wa *= q
-        out[:, lo:lo + sc.size] = _rmul(Kt, W)
-        size[lo:lo + sc.size] = np.max(Kabs @ np.abs(W), axis=0) if Kabs.size else 0.0
-    G = out.reshape(p, m, s.size)
+        np.matmul(Kt, W.view(float), out=flat[:, lo:lo + sc.size].view(float))
+        size[lo:lo + sc.size] = kmax @ np.abs(W)
+    G = out
     if D.size:
         # the clusters: back substitution on their quasi-triangular block D, all s at once
         kc = D.shape[0]
@@ -1009,7 +1144,7 @@ def _modal_response(ss: StateSpaceData, s: np.ndarray) -> tuple[np.ndarray, np.n
         blocks = list(zip(st.tolist(), sz.tolist(), strict=True))
         X = np.empty((kc, m * s.size), dtype=complex)
         X.reshape(kc, m, s.size)[:] = BhD[:, :, None]
-        _tri_solve(D, X, np.tile(s, m), blocks, 0, len(blocks))
+        _tri_solve(D, X, s, blocks, 0, len(blocks))
         G += _rmul(ChD, X).reshape(p, m, s.size)
     return G, size
 
