@@ -83,9 +83,12 @@ def test_serial_sweep_matches_the_analyses_called_directly(serial):
                                                      rec.selected.H, failed=names)
                     dm = aeroftc.disk_margins(loop)
                     assert int(c["stable"]) == int(dm.stable)
-                    assert float(c["disk_margin"]) == dm.multiloop.alpha
+                    # to rounding: the frequency-response engine can differ with what the
+                    # process has cached (modal form or not), a last-digit difference
+                    assert float(c["disk_margin"]) == pytest.approx(dm.multiloop.alpha,
+                                                                    rel=1e-12)
                 con = aeroftc.reconfigure_within_limits(model, names)
-                assert float(c["constrained_eps"]) == con.eps
+                assert float(c["constrained_eps"]) == pytest.approx(con.eps, rel=1e-12)
                 assert int(c["constrained_ok"]) == 1
 
 
