@@ -919,7 +919,14 @@ def _lapack_trevc() -> Any:
             name = api.PyCapsule_GetName(capsule)
             # void dtrevc(char*, char*, int*, int*, double*, int*, double*, int*, double*,
             #             int*, int*, int*, double*, int*): every argument by address
-            if name is not None and name.count(b"*") == 14:
+            # exactly LAPACK's LP64 types (a build with 64-bit integers, or another
+            # signature, is not called: dgeev instead)
+            kinds = [a.strip() for a in (name or b"").decode("ascii", "replace")
+                     .partition("(")[2].rstrip(")").split(",")]
+            want = "cciidididiiidi"
+            if len(kinds) == len(want) and all(
+                    k == {"c": "char *", "i": "int *"}[w] if w != "d" else k.endswith("_d *")
+                    for k, w in zip(kinds, want, strict=True)):
                 ptr = api.PyCapsule_GetPointer(capsule, name)
                 fn = ctypes.CFUNCTYPE(None, *([ctypes.c_void_p] * 14))(ptr)
         except (ImportError, KeyError, AttributeError, TypeError, ValueError, OSError):
