@@ -194,3 +194,18 @@ def test_roll_off_points_still_go_to_the_schur_engine() -> None:
     truth = 1 / np.prod([1j * w + k for k in lam], axis=0)
     g = frequency_response_array(ss, w)[0, 0]
     assert np.max(np.abs(g - truth) / np.abs(truth)) < 1e-10
+
+
+def test_engine_choice_ignores_a_stale_cache_entry_at_a_recycled_address(monkeypatch):
+    """The few-points shortcut of `_modal_ok` asks whether this very system's modal form is
+    cached: an entry another (collected) system left under the same id must not count, or
+    the engine, and the last digits, would depend on what ran before in the process."""
+    rng = np.random.default_rng(5)
+    ss = StateSpaceData(rng.normal(size=(30, 30)) - 8 * np.eye(30), rng.normal(size=(30, 1)),
+                        rng.normal(size=(1, 30)), np.zeros((1, 1)))
+    stale = (np.zeros((30, 30)), np.zeros((30, 1)), np.zeros((1, 30)))
+    monkeypatch.setitem(lti._FORM_CACHE, ("modal", id(ss)), (stale, (None,) * 5))
+    assert not lti._cache_has("modal", ss)
+    assert lti._modal_ok(ss, 3) is False            # 3 points: the Schur engine, as uncached
+    lti._cached_form("modal", ss, lti._modal_form)  # now really cached: the modal test runs
+    assert lti._cache_has("modal", ss)

@@ -564,6 +564,15 @@ def _cached_form(kind: str, ss: StateSpaceData,
     return res
 
 
+def _cache_has(kind: str, ss: StateSpaceData) -> bool:
+    """Whether :func:`_cached_form` holds ``kind`` for this very system (an entry left by
+    another system at a recycled address does not count: the engine choice must not depend
+    on what ran before in the process)."""
+    hit = _FORM_CACHE.get((kind, id(ss)))
+    return hit is not None and all(a is b for a, b in zip(hit[0], (ss.A, ss.B, ss.C),
+                                                          strict=True))
+
+
 def _balance(A: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Exact diagonal similarity scaling by powers of 2 (LAPACK gebal, no permutation).
 
@@ -1084,8 +1093,7 @@ def _modal_terms(T: np.ndarray, Bt: np.ndarray, Ct: np.ndarray, label: np.ndarra
 def _modal_ok(ss: StateSpaceData, n_points: int) -> bool:
     """Whether :func:`_modal_response` is used: enough points, well-conditioned eigenvectors."""
     n = ss.n_states
-    if n_points * min(ss.n_inputs, ss.n_outputs) < 4 * n and \
-            ("modal", id(ss)) not in _FORM_CACHE:
+    if n_points * min(ss.n_inputs, ss.n_outputs) < 4 * n and not _cache_has("modal", ss):
         # the O(n³) eigenvector setup would cost more than it saves: measured (one thread)
         # Schur back substitution vs modal setup + response, one channel: equal at about
         # 300 points for n = 50–100, 800 for n = 200, 1500 for n = 500
