@@ -1912,21 +1912,105 @@ def _pole_counts(view: _LoopView) -> tuple[int, int, bool]:
     return int(unst.sum()), int(at_one.sum()), bool(on.any())
 
 
+def _pole_order(abs0: np.ndarray, abs1: np.ndarray, omega: np.ndarray, i1: int) -> np.ndarray:
+    """``q`` from ``|F|`` at ``omega[0]`` and ``omega[i1]`` (see :func:`_winding`)."""
+    with np.errstate(divide="ignore", invalid="ignore"):
+        slope = (np.log(abs1) - np.log(abs0)) / math.log(omega[i1] / omega[0])
+    q: np.ndarray = np.rint(-np.nan_to_num(slope, nan=0.0, posinf=0.0, neginf=0.0))
+    return q
+
+
+def _first_decade(omega: np.ndarray) -> int:
+    i1 = int(np.searchsorted(omega, 10.0 * omega[0]))
+    return min(max(i1, 1), omega.size - 1)
+
+
+def _winding_reference(F: np.ndarray) -> np.ndarray:
+    """Σ angle(F[k+1]/F[k]) / π along the last axis (NaN increments skipped), densely."""
+    with np.errstate(divide="ignore", invalid="ignore"):
+        inc = np.angle(F[..., 1:] / F[..., :-1])
+        turns: np.ndarray = np.nansum(inc, axis=-1) / math.pi
+    return turns
+
+
+def _irregular_rows(*parts: np.ndarray) -> np.ndarray:
+    """Rows (all axes but the last) with a non-finite or an exactly zero sample in
+    any of the complex arrays given as ``re, im, re, im, …``."""
+    bad = np.zeros(parts[0].shape[:-1], bool)
+    for re, im in zip(parts[::2], parts[1::2], strict=True):
+        bad |= ~np.isfinite(re).all(axis=-1) | ~np.isfinite(im).all(axis=-1)
+        bad |= ((re == 0) & (im == 0)).any(axis=-1)
+    return bad
+
+
+def _axis_crossings(re0: np.ndarray, im0: np.ndarray, re1: np.ndarray, im1: np.ndarray,
+                    low0: np.ndarray, low1: np.ndarray) -> np.ndarray:
+    """Signed crossings of the negative real axis by the segments ``z0 → z1`` (2-D,
+    segments on the last axis), summed per row: +1 counter-clockwise, −1 clockwise.
+
+    ``low = Im z < 0`` (a sample on the axis counts as above it, the convention of
+    :func:`_arg_above`).  Only the segments whose ``low`` changes are evaluated: the
+    crossing lies on the negative real axis iff the cross product
+    ``Re z0 Im z1 − Im z0 Re z1`` has the sign of the turn (``> 0`` going down, ``< 0`` up).
+    """
+    r, k = np.nonzero(low0 != low1)
+    x = re0[r, k] * im1[r, k] - im0[r, k] * re1[r, k]
+    down = low1[r, k]
+    s = (down & (x > 0)).astype(float) - (~down & (x < 0))
+    out: np.ndarray = np.bincount(r, weights=s, minlength=low0.shape[0])
+    return out
+
+
+def _arg_above(re: np.ndarray, im: np.ndarray) -> np.ndarray:
+    """arg z in (−π, π], a sample on the negative real axis (either signed zero) at +π."""
+    out: np.ndarray = np.arctan2(im + 0.0, re)
+    return out
+
+
+def _polygon_turns(re: np.ndarray, im: np.ndarray) -> np.ndarray:
+    """``Σ_k angle(F[k+1]/F[k]) / π`` along the last axis of the 2-D ``F = re + j im``,
+    without a complex temporary: the winding of the polygon through the samples is
+    ``(arg F_end − arg F_0)/π + 2 × (signed crossings of the negative real axis)``.
+
+    Equal to :func:`_winding_reference` up to rounding (a segment passing within
+    rounding of the origin, an increment of ±π, is ambiguous in both).  Rows with a
+    non-finite or zero sample take the reference (its ``nansum`` semantics).
+    """
+    low = im < 0
+    cross = _axis_crossings(re[:, :-1], im[:, :-1], re[:, 1:], im[:, 1:],
+                            low[:, :-1], low[:, 1:])
+    turns: np.ndarray = ((_arg_above(re[:, -1], im[:, -1]) - _arg_above(re[:, 0], im[:, 0]))
+                         / math.pi + 2.0 * cross)
+    bad = _irregular_rows(re, im)
+    if bad.any():
+        F = np.empty(re[bad].shape, complex)
+        F.real, F.imag = re[bad], im[bad]
+        turns[bad] = _winding_reference(F)
+    return turns
+
+
 def _winding(F: np.ndarray, omega: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Phase change (in units of π) of F along the ω grid, and its pole order q at ω → 0.
 
-    ``F`` has frequency on the last axis.  Near ``ω = 0`` F behaves like
-    ``c (jω)^(−q)``; ``q`` is read from the slope of ``log|F|`` over the first
-    decade of the grid.
+    ``F`` has frequency on the last axis.  The phase change is ``Σ angle(F[k+1]/F[k])``
+    (non-finite increments skipped), counted by :func:`_polygon_turns`.  Near ``ω = 0``
+    F behaves like ``c (jω)^(−q)``; ``q`` is read from the slope of ``log|F|`` over the
+    first decade of the grid.
     """
-    with np.errstate(divide="ignore", invalid="ignore"):
-        inc = np.angle(F[..., 1:] / F[..., :-1])
-        turns = np.nansum(inc, axis=-1) / math.pi
-        i1 = int(np.searchsorted(omega, 10.0 * omega[0]))
-        i1 = min(max(i1, 1), omega.size - 1)
-        slope = (np.log(np.abs(F[..., i1])) - np.log(np.abs(F[..., 0]))) / \
-            math.log(omega[i1] / omega[0])
-    q = np.rint(-np.nan_to_num(slope, nan=0.0, posinf=0.0, neginf=0.0))
+    F = np.asarray(F)
+    shape = F.shape[:-1]
+    F2 = F.reshape(-1, F.shape[-1])
+    return _winding_parts(F2.real, F2.imag, omega, shape)
+
+
+def _winding_parts(re: np.ndarray, im: np.ndarray, omega: np.ndarray,
+                   shape: tuple[int, ...] | None = None) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`_winding` of ``F = re + j im`` (2-D, frequency on the last axis)."""
+    i1 = _first_decade(omega)
+    turns = _polygon_turns(re, im)
+    q = _pole_order(np.hypot(re[:, 0], im[:, 0]), np.hypot(re[:, i1], im[:, i1]), omega, i1)
+    if shape is not None:
+        return turns.reshape(shape), q.reshape(shape)
     return turns, q
 
 
@@ -2024,9 +2108,23 @@ def _run_method(name: str, view: _LoopView, ch: tuple[int, int], g1: np.ndarray,
         a, b, c, d = coef
         k1f, k2f = K1.ravel(), K2.ravel()
 
+        parts = [(u.real.copy(), u.imag.copy()) for u in (a, b, c, d)]
+
         def count_det(sl: slice) -> tuple[np.ndarray, np.ndarray]:
             x, y = k1f[sl, None], k2f[sl, None]
-            return _winding(a + b * x + c * y + d * x * y, omega)
+            # Re and Im of a + b·x + c·y + d·x·y, the real x, y applied to each part in the
+            # order complex arithmetic rounds them (the same bits, no complex temporary)
+            re_im = []
+            for (ar, br, cr, dr) in zip(*parts, strict=True):
+                f = br * x
+                f += ar
+                t = cr * y
+                f += t
+                np.multiply(dr, x, out=t)
+                t *= y
+                f += t
+                re_im.append(f)
+            return _winding_parts(re_im[0], re_im[1], omega)
 
         return _counted_domain(
             "return_difference", count_det, _nyquist_chunks(n1 * n2, omega.size),
@@ -2123,11 +2221,10 @@ def _loci_turns(kk: np.ndarray, Lt: np.ndarray,
             d_same = np.abs(f1[:, 1:] - f1[:, :-1]) + np.abs(f2[:, 1:] - f2[:, :-1])
             d_swap = np.abs(f2[:, 1:] - f1[:, :-1]) + np.abs(f1[:, 1:] - f2[:, :-1])
             swap = d_swap < d_same
-            p1, p2 = np.angle(f1), np.angle(f2)
-            inc = np.where(swap, _wrap(p2[:, 1:] - p1[:, :-1]) + _wrap(p1[:, 1:] - p2[:, :-1]),
-                           _wrap(p1[:, 1:] - p1[:, :-1]) + _wrap(p2[:, 1:] - p2[:, :-1]))
-            turns = np.nansum(inc, axis=1) / math.pi
-            _, q = _winding(f1 * f2, omega)
+            turns = _pair_turns(f1, f2, swap)
+            i1 = _first_decade(omega)
+            ends = [0, i1]
+            q = _pole_order(*np.abs(f1[:, ends] * f2[:, ends]).T, omega, i1)
             return turns, q
         M = kk[:, None, :, None] * Lt[None]                             # (p, N, m, m)
         f = 1.0 + np.linalg.eigvals(M)                                  # (p, N, m) raw order
@@ -2146,6 +2243,48 @@ def _loci_turns(kk: np.ndarray, Lt: np.ndarray,
         turns = np.nansum(inc, axis=1) / math.pi
         _, q = _winding(np.prod(f, axis=2), omega)
         return turns, q
+
+
+def _pair_turns_reference(f1: np.ndarray, f2: np.ndarray, swap: np.ndarray) -> np.ndarray:
+    """Σ over both tracked loci of the wrapped phase increments / π, densely (NaN skipped)."""
+    p1, p2 = np.angle(f1), np.angle(f2)
+    inc = np.where(swap, _wrap(p2[:, 1:] - p1[:, :-1]) + _wrap(p1[:, 1:] - p2[:, :-1]),
+                   _wrap(p1[:, 1:] - p1[:, :-1]) + _wrap(p2[:, 1:] - p2[:, :-1]))
+    turns: np.ndarray = np.nansum(inc, axis=1) / math.pi
+    return turns
+
+
+def _pair_turns(f1: np.ndarray, f2: np.ndarray, swap: np.ndarray) -> np.ndarray:
+    """Phase change (units of π) of two loci ``f1, f2`` (rows × frequency), summed, where
+    ``swap[:, k]`` pairs ``f1[k] → f2[k+1]`` and ``f2[k] → f1[k+1]``.
+
+    Each locus step contributes its wrapped phase increment; summed over both loci the
+    unwrapped parts telescope to ``arg f1 + arg f2`` at the end minus the start whatever
+    the pairing, so the total is that plus 2 × the signed crossings of the negative real
+    axis by the paired segments (:func:`_axis_crossings`).  Equal to
+    :func:`_pair_turns_reference` up to rounding; rows with a non-finite or zero sample
+    take it.
+    """
+    r1, i1, r2, i2 = f1.real, f1.imag, f2.real, f2.imag
+    low1, low2 = i1 < 0, i2 < 0
+    nxt = slice(1, None)
+    to1 = np.where(swap, low2[:, nxt], low1[:, nxt])        # the step taken by f1[k]
+    to2 = np.where(swap, low1[:, nxt], low2[:, nxt])        # and by f2[k]
+    cross = np.zeros(f1.shape[0])
+    for src_r, src_i, low, to, a, b in ((r1, i1, low1, to1, f2, f1), (r2, i2, low2, to2, f1, f2)):
+        r, k = np.nonzero(low[:, :-1] != to)
+        dst = np.where(swap[r, k], a[r, k + 1], b[r, k + 1])
+        x = src_r[r, k] * dst.imag - src_i[r, k] * dst.real
+        down = to[r, k]
+        cross += np.bincount(r, weights=(down & (x > 0)).astype(float) - (~down & (x < 0)),
+                             minlength=f1.shape[0])
+    turns: np.ndarray = ((_arg_above(r1[:, -1], i1[:, -1]) + _arg_above(r2[:, -1], i2[:, -1])
+                          - _arg_above(r1[:, 0], i1[:, 0]) - _arg_above(r2[:, 0], i2[:, 0]))
+                         / math.pi + 2.0 * cross)
+    bad = _irregular_rows(r1, i1, r2, i2)
+    if bad.any():
+        turns[bad] = _pair_turns_reference(f1[bad], f2[bad], swap[bad])
+    return turns
 
 
 def _loop_at_a_time(view: _LoopView, c: int, o: int, gc: np.ndarray, go: np.ndarray,
