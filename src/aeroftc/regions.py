@@ -1937,9 +1937,13 @@ def _irregular_rows(*parts: np.ndarray) -> np.ndarray:
     """Rows (all axes but the last) with a non-finite or an exactly zero sample in
     any of the complex arrays given as ``re, im, re, im, …``."""
     bad = np.zeros(parts[0].shape[:-1], bool)
-    for re, im in zip(parts[::2], parts[1::2], strict=True):
-        bad |= ~np.isfinite(re).all(axis=-1) | ~np.isfinite(im).all(axis=-1)
-        bad |= ((re == 0) & (im == 0)).any(axis=-1)
+    with np.errstate(all="ignore"):
+        for re, im in zip(parts[::2], parts[1::2], strict=True):
+            # a sum is finite iff every term is (or overflows: then the reference, harmlessly)
+            bad |= ~np.isfinite(re.sum(axis=-1) + im.sum(axis=-1))
+            zero = re == 0
+            if zero.any():
+                bad |= (zero & (im == 0)).any(axis=-1)
     return bad
 
 
@@ -2316,7 +2320,13 @@ def _loop_at_a_time(view: _LoopView, c: int, o: int, gc: np.ndarray, go: np.ndar
             # on the boundary): not stable at this k_o; solve the others
             fin = np.all(np.isfinite(M_in), axis=(1, 2))
             cond = np.full(M_in.shape[0], np.inf)
-            cond[fin] = np.linalg.cond(M_in[fin])
+            if r == 1:
+                # a 1 × 1 matrix: σ/σ = 1, or ∞ where σ = |x| is 0 or overflows (what
+                # np.linalg.cond returns, without an SVD per frequency)
+                mag = np.abs(M_in[fin, 0, 0])
+                cond[fin] = np.where((mag > 0) & np.isfinite(mag), 1.0, np.inf)
+            else:
+                cond[fin] = np.linalg.cond(M_in[fin])
             well = cond < 1e12
             M_safe = np.where(well[:, None, None], M_in, np.eye(r)[None])
             X = np.linalg.solve(M_safe, (kO[None, :] * L_Oc)[:, :, None])[:, :, 0]
