@@ -2019,7 +2019,8 @@ def _winding_parts(re: np.ndarray, im: np.ndarray, omega: np.ndarray,
 
 
 def _nyquist_chunks(npts: int, nw: int) -> int:
-    return max(1, int(3_000_000 // max(nw, 1)))
+    # ~300 000 samples a chunk: the temporaries stay in cache (3 000 000 was 2× slower)
+    return max(1, int(300_000 // max(nw, 1)))
 
 
 def _edge_points(stable: np.ndarray, g1: np.ndarray, g2: np.ndarray,
