@@ -2217,19 +2217,22 @@ def _loci_turns(kk: np.ndarray, Lt: np.ndarray,
     N = Lt.shape[0]
     with np.errstate(all="ignore"):
         if m == 2:
-            tr = kk[:, None, 0] * Lt[None, :, 0, 0] + kk[:, None, 1] * Lt[None, :, 1, 1]
-            det = (kk[:, 0] * kk[:, 1])[:, None] * (Lt[:, 0, 0] * Lt[:, 1, 1]
-                                                     - Lt[:, 0, 1] * Lt[:, 1, 0])[None, :]
-            root = np.sqrt(tr * tr / 4 - det)
-            f1 = 1.0 + tr / 2 + root                                  # 1 + λ (raw order)
-            f2 = 1.0 + tr / 2 - root
-            d_same = np.abs(f1[:, 1:] - f1[:, :-1]) + np.abs(f2[:, 1:] - f2[:, :-1])
-            d_swap = np.abs(f2[:, 1:] - f1[:, :-1]) + np.abs(f1[:, 1:] - f2[:, :-1])
+            f1, f2 = _loci_pair(kk, Lt)
+            # the pairing of consecutive frequencies that moves the two loci least
+            d = np.empty((p, N - 1), complex)
+            np.subtract(f1[:, 1:], f1[:, :-1], out=d)
+            d_same = np.abs(d)
+            np.subtract(f2[:, 1:], f2[:, :-1], out=d)
+            d_same += np.abs(d)
+            np.subtract(f2[:, 1:], f1[:, :-1], out=d)
+            d_swap = np.abs(d)
+            np.subtract(f1[:, 1:], f2[:, :-1], out=d)
+            d_swap += np.abs(d)
             swap = d_swap < d_same
             turns = _pair_turns(f1, f2, swap)
             i1 = _first_decade(omega)
-            ends = [0, i1]
-            q = _pole_order(*np.abs(f1[:, ends] * f2[:, ends]).T, omega, i1)
+            ends = np.abs(f1[:, [0, i1]] * f2[:, [0, i1]])            # |Π(1 + λᵢ)| there
+            q = _pole_order(ends[:, 0], ends[:, 1], omega, i1)
             return turns, q
         M = kk[:, None, :, None] * Lt[None]                             # (p, N, m, m)
         f = 1.0 + np.linalg.eigvals(M)                                  # (p, N, m) raw order
@@ -2248,6 +2251,34 @@ def _loci_turns(kk: np.ndarray, Lt: np.ndarray,
         turns = np.nansum(inc, axis=1) / math.pi
         _, q = _winding(np.prod(f, axis=2), omega)
         return turns, q
+
+
+def _scaled_rows(k: np.ndarray, row: np.ndarray) -> np.ndarray:
+    """``k[:, None] * row[None, :]`` (real ``k``, complex ``row``), each distinct ``k`` once."""
+    u, inv = np.unique(k, return_inverse=True)
+    out: np.ndarray = (u[:, None] * row[None, :])[inv.reshape(-1)]
+    return out
+
+
+def _loci_pair(kk: np.ndarray, Lt: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """``1 + λ₁,₂`` of ``diag(k) L`` (2 × 2) in raw order: ``1 + tr/2 ± √(tr²/4 − det)``.
+
+    Rows are the gains ``kk`` (p × 2), columns the frequencies of ``Lt`` (N × 2 × 2).
+    The products of the few distinct gains with ``L`` are formed once, the rest in
+    place, by the same floating-point operations as the plain expression (the same bits).
+    """
+    tr = _scaled_rows(kk[:, 0], Lt[:, 0, 0])
+    tr += _scaled_rows(kk[:, 1], Lt[:, 1, 1])
+    det = _scaled_rows(kk[:, 0] * kk[:, 1], Lt[:, 0, 0] * Lt[:, 1, 1] - Lt[:, 0, 1] * Lt[:, 1, 0])
+    root = np.multiply(tr, tr)
+    root /= 4
+    root -= det
+    np.sqrt(root, out=root)
+    half = np.divide(tr, 2, out=det)
+    half += 1.0
+    f1 = half + root
+    np.subtract(half, root, out=half)
+    return f1, half
 
 
 def _pair_turns_reference(f1: np.ndarray, f2: np.ndarray, swap: np.ndarray) -> np.ndarray:
