@@ -46,6 +46,59 @@ def python_control_mask(loop: aeroftc.Loop, g1: np.ndarray, g2: np.ndarray) -> n
     return out
 
 
+def dense_count(a: np.ndarray, b: np.ndarray, c: np.ndarray, d: np.ndarray, x: np.ndarray,
+                y: np.ndarray, step: int) -> np.ndarray:
+    """What one writes without the crossing count: Σ angle(F[k+1]/F[k]) over the whole
+    complex array F = det(I + diag(k) L(jω)) of every node (in chunks of ``step`` nodes)."""
+    out = np.empty(x.size)
+    for lo in range(0, x.size, step):
+        xx, yy = x[lo:lo + step, None], y[lo:lo + step, None]
+        F = a + b * xx + c * yy + d * xx * yy
+        with np.errstate(all="ignore"):
+            out[lo:lo + step] = np.nansum(np.angle(F[:, 1:] / F[:, :-1]), axis=1) / np.pi
+    return out
+
+
+def demo_size(loop: aeroftc.Loop) -> None:
+    """The region section of ``aeroftc demo``: 41 × 41 over (0…10, 0…50), every method,
+    and two 9-point margin sweeps; and the return-difference count against the dense one."""
+    k1, k2, n = (0.0, 10.0), (0.0, 50.0), 41
+    print(f"\nthe demo's region section: {n} x {n} over {k1} x {k2}, all methods")
+    reg = aeroftc.stability_region(loop, k1=k1, k2=k2, n=n, methods=regions.METHODS)
+    times = {}
+    for name in ("loop_at_a_time", "return_difference", "characteristic_loci", "poles"):
+        times[name] = H.measure(lambda name=name: aeroftc.stability_region(
+            loop, k1=k1, k2=k2, n=n, methods=(name,)), repeat=2 if H.QUICK else 5)
+        print(f"  stability_region(methods=({name!r},)) {times[name]}")
+    s_all = H.measure(lambda: aeroftc.stability_region(loop, k1=k1, k2=k2, n=n,
+                                                       methods=regions.METHODS),
+                      repeat=2 if H.QUICK else 5)
+    H.record("stability region", f"lateral example, demo grid {n}×{n}, exact + all methods",
+             s_all, note=f"{reg.omega.size} sweep frequencies")
+    names = reg.channel_names
+    s_md = H.measure(lambda: (regions.margin_dependence(loop, names[0], names[1], n=9),
+                              regions.margin_dependence(loop, names[1], names[0], n=9)),
+                     repeat=2 if H.QUICK else 5)
+    H.record("stability region", "lateral example, two 9-point margin_dependence sweeps", s_md)
+    # the return-difference Nyquist count alone: crossings of the negative real axis against
+    # the dense phase sum, on the methods' frequency grid
+    view = regions._view(loop)
+    h1, h2 = (k1[1] - k1[0]) / (n - 1), (k2[1] - k2[0]) / (n - 1)
+    sw = regions._sweep(view, reg.channels, (k1[0], h1, k2[0], h2), n, n, None)
+    mgrid = regions._method_grid(view, sw)
+    a, b, c, d = regions.bilinear_coefficients(mgrid[1], reg.channels)
+    K1, K2 = np.meshgrid(reg.k1, reg.k2, indexing="ij")
+    x, y = K1.ravel(), K2.ravel()
+    ours = H.measure(lambda: regions._run_method("return_difference", view, reg.channels,
+                                                 reg.k1, reg.k2, mgrid),
+                     repeat=3 if H.QUICK else 7)
+    step = max(1, 3_000_000 // mgrid[0].size)
+    dense = H.measure(lambda: dense_count(a, b, c, d, x, y, step), repeat=3 if H.QUICK else 7)
+    H.record("stability region", f"return-difference Nyquist count, {x.size} nodes × "
+             f"{mgrid[0].size} frequencies", ours, dense,
+             baseline_name="dense np.angle(F[k+1]/F[k]) phase sum")
+
+
 def main() -> None:
     ap = argparse.ArgumentParser()
     ap.add_argument("--n", type=int, default=61 if H.QUICK else 201)
@@ -93,6 +146,8 @@ def main() -> None:
             d_pc = int(np.count_nonzero((dom.stable != pc) & far))
             print(f"  {key:26s} {dt:8.2f} s   differs from exact: {d_exact}, "
                   f"from python-control: {d_pc} (beyond one cell)")
+
+    demo_size(loop)
 
     if not args.no_figures:
         img = ROOT / "docs" / "img"
