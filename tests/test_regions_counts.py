@@ -22,6 +22,7 @@ from __future__ import annotations
 
 import itertools
 import math
+from typing import Any
 
 import control
 import numpy as np
@@ -71,6 +72,66 @@ def ref_loci_turns(kk: np.ndarray, Lt: np.ndarray,
         turns = np.nansum(a + b, axis=1) / math.pi
         _, q = ref_winding(f1 * f2, omega)
     return turns, q, np.concatenate([a, b], axis=1)
+
+
+def ref_loop_at_a_time(view: Any, c: int, o: int, gc: np.ndarray, go: np.ndarray,
+                    omega: np.ndarray, Lw: np.ndarray, P: int,
+                    r0: int) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """The loop-at-a-time count, one k_o at a time (np.linalg.cond, dense winding)."""
+    m = view.m
+    rest = [i for i in range(m) if i not in (c,)]
+    Lt = np.moveaxis(Lw, 2, 0)                                       # (N, m, m)
+    L_cc = Lt[:, c, c]
+    L_cO = Lt[:, c, :][:, rest]                                      # (N, r)
+    L_Oc = Lt[:, :, c][:, rest]
+    L_OO = Lt[:, rest][:, :, rest]                                   # (N, r, r)
+    pos_o = rest.index(o)
+    nc, no = gc.size, go.size
+    mask = np.zeros((nc, no), bool)
+    bc, bo, bw = [], [], []
+    r = len(rest)
+    for j, k_o in enumerate(go):
+        kO = np.ones(r)
+        kO[pos_o] = k_o
+        M_in = np.eye(r)[None] + kO[None, :, None] * L_OO             # I + K_O L_OO
+        with np.errstate(all="ignore"):
+            F_in = np.linalg.det(M_in) if r > 1 else M_in[:, 0, 0]
+            # I + K_O L_OO singular (an ill-posed static inner loop, or an inner pole exactly
+            # on the boundary): not stable at this k_o; solve the others
+            fin = np.all(np.isfinite(M_in), axis=(1, 2))
+            cond = np.full(M_in.shape[0], np.inf)
+            cond[fin] = np.linalg.cond(M_in[fin])
+            well = cond < 1e12
+            M_safe = np.where(well[:, None, None], M_in, np.eye(r)[None])
+            X = np.linalg.solve(M_safe, (kO[None, :] * L_Oc)[:, :, None])[:, :, 0]
+            X[~well] = np.nan
+            L_eff = L_cc - np.einsum("Nr,Nr->N", L_cO, X)             # paper 2, eq. 7
+        t_in, q_in = ref_winding(F_in, omega)
+        Z_in = P - t_in + q_in / 2
+        F_out = 1.0 + gc[:, None] * L_eff[None, :]
+        t_out, q_out = ref_winding(F_out, omega)
+        Z = Z_in - t_out + q_out / 2
+        mask[:, j] = (np.rint(Z) == 0) & (q_in + q_out == r0) & bool(well.all())
+        # crossings of the real axis: k_c = −1 / L_eff(jω*)
+        im = L_eff.imag
+        with np.errstate(all="ignore"):
+            idx = np.nonzero(np.isfinite(im[:-1]) & np.isfinite(im[1:]) &
+                             (np.sign(im[:-1]) * np.sign(im[1:]) < 0))[0]
+            t = im[idx] / (im[idx] - im[idx + 1])
+            re = L_eff.real[idx] + t * (L_eff.real[idx + 1] - L_eff.real[idx])
+            kc = -1.0 / re
+            wc = omega[idx] + t * (omega[idx + 1] - omega[idx])
+        ends = [(0, 0.0)] + ([(omega.size - 1, omega[-1])] if view.dt is not None else [])
+        for e, w_e in ends:
+            z = L_eff[e]
+            if np.isfinite(z) and z != 0 and abs(z.imag) <= 1e-6 * abs(z):
+                kc = np.append(kc, -1.0 / z.real)
+                wc = np.append(wc, w_e)
+        keep = np.isfinite(kc) & (kc >= gc[0]) & (kc <= gc[-1])
+        bc.append(kc[keep])
+        bo.append(np.full(int(keep.sum()), k_o))
+        bw.append(wc[keep])
+    return mask, np.concatenate(bc), np.concatenate(bo), np.concatenate(bw)
 
 
 def _unambiguous(inc: np.ndarray) -> bool:
@@ -272,3 +333,24 @@ def test_loop_at_a_time_mask_equals_the_reference(monkeypatch: pytest.MonkeyPatc
         np.testing.assert_array_equal(a.k1, b.k1)
         np.testing.assert_array_equal(a.k2, b.k2)
         np.testing.assert_array_equal(a.omega, b.omega)
+
+
+@pytest.mark.parametrize("m", [2, 3])
+def test_loop_at_a_time_batched_equals_one_gain_at_a_time(m: int) -> None:
+    """All k_o at once (batched det / cond / solve) against the loop over k_o, on a random
+    loop of m channels (m = 3: a 2 × 2 inner loop, np.linalg.cond and det) — bit for bit."""
+    rng = np.random.default_rng(0)                  # a stable A, masks partly stable
+    A = rng.normal(size=(5, 5)) - 2.0 * np.eye(5)
+    loop = aeroftc.Loop(control.ss(A, rng.normal(size=(5, m)), rng.normal(size=(m, 5)),
+                                   np.zeros((m, m))), np.eye(m))
+    view = regions._view(loop)
+    g1, g2 = np.linspace(0, 4, 15), np.linspace(0, 6, 13)
+    sw = regions._sweep(view, (0, 1), (0.0, g1[1], 0.0, g2[1]), 15, 13, None)
+    omega, Lw = regions._method_grid(view, sw)
+    P, r0, _ = regions._pole_counts(view)
+    for c, o, gc, go in ((0, 1, g1, g2), (1, 0, g2, g1)):
+        new = regions._loop_at_a_time(view, c, o, gc, go, omega, Lw, P, r0)
+        old = ref_loop_at_a_time(view, c, o, gc, go, omega, Lw, P, r0)
+        assert 0 < new[0].sum() < new[0].size
+        for a, b in zip(new, old, strict=True):
+            np.testing.assert_array_equal(a, b)

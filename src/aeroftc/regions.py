@@ -2342,34 +2342,36 @@ def _loop_at_a_time(view: _LoopView, c: int, o: int, gc: np.ndarray, go: np.ndar
     mask = np.zeros((nc, no), bool)
     bc, bo, bw = [], [], []
     r = len(rest)
+    # the inner loops (the other channels closed, channel c open) at every k_o at once
+    kO = np.ones((no, r))
+    kO[:, pos_o] = go
+    M_in = np.eye(r)[None, None] + kO[:, None, :, None] * L_OO[None]   # I + K_O L_OO
+    with np.errstate(all="ignore"):
+        F_in = np.linalg.det(M_in) if r > 1 else M_in[:, :, 0, 0]       # (no, N)
+        # I + K_O L_OO singular (an ill-posed static inner loop, or an inner pole exactly
+        # on the boundary): not stable at this k_o; solve the others
+        fin = np.all(np.isfinite(M_in), axis=(2, 3))
+        cond = np.full(fin.shape, np.inf)
+        if r == 1:
+            # a 1 × 1 matrix: σ/σ = 1, or ∞ where σ = |x| is 0 or overflows (what
+            # np.linalg.cond returns, without an SVD per frequency)
+            mag = np.abs(M_in[fin][:, 0, 0])
+            cond[fin] = np.where((mag > 0) & np.isfinite(mag), 1.0, np.inf)
+        else:
+            cond[fin] = np.linalg.cond(M_in[fin])
+        well = cond < 1e12
+        M_safe = np.where(well[:, :, None, None], M_in, np.eye(r)[None, None])
+        X = np.linalg.solve(M_safe, (kO[:, None, :] * L_Oc[None])[:, :, :, None])[:, :, :, 0]
+        X[~well] = np.nan
+    t_in, q_in = _winding(F_in, omega)
+    Z_in = P - t_in + q_in / 2
     for j, k_o in enumerate(go):
-        kO = np.ones(r)
-        kO[pos_o] = k_o
-        M_in = np.eye(r)[None] + kO[None, :, None] * L_OO             # I + K_O L_OO
         with np.errstate(all="ignore"):
-            F_in = np.linalg.det(M_in) if r > 1 else M_in[:, 0, 0]
-            # I + K_O L_OO singular (an ill-posed static inner loop, or an inner pole exactly
-            # on the boundary): not stable at this k_o; solve the others
-            fin = np.all(np.isfinite(M_in), axis=(1, 2))
-            cond = np.full(M_in.shape[0], np.inf)
-            if r == 1:
-                # a 1 × 1 matrix: σ/σ = 1, or ∞ where σ = |x| is 0 or overflows (what
-                # np.linalg.cond returns, without an SVD per frequency)
-                mag = np.abs(M_in[fin, 0, 0])
-                cond[fin] = np.where((mag > 0) & np.isfinite(mag), 1.0, np.inf)
-            else:
-                cond[fin] = np.linalg.cond(M_in[fin])
-            well = cond < 1e12
-            M_safe = np.where(well[:, None, None], M_in, np.eye(r)[None])
-            X = np.linalg.solve(M_safe, (kO[None, :] * L_Oc)[:, :, None])[:, :, 0]
-            X[~well] = np.nan
-            L_eff = L_cc - np.einsum("Nr,Nr->N", L_cO, X)             # paper 2, eq. 7
-        t_in, q_in = _winding(F_in, omega)
-        Z_in = P - t_in + q_in / 2
+            L_eff = L_cc - np.einsum("Nr,Nr->N", L_cO, X[j])           # paper 2, eq. 7
         F_out = 1.0 + gc[:, None] * L_eff[None, :]
         t_out, q_out = _winding(F_out, omega)
-        Z = Z_in - t_out + q_out / 2
-        mask[:, j] = (np.rint(Z) == 0) & (q_in + q_out == r0) & bool(well.all())
+        Z = Z_in[j] - t_out + q_out / 2
+        mask[:, j] = (np.rint(Z) == 0) & (q_in[j] + q_out == r0) & bool(well[j].all())
         # crossings of the real axis: k_c = −1 / L_eff(jω*)
         im = L_eff.imag
         with np.errstate(all="ignore"):
