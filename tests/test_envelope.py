@@ -83,7 +83,12 @@ def test_serial_sweep_matches_the_analyses_called_directly(serial):
                                                      rec.selected.H, failed=names)
                     dm = aeroftc.disk_margins(loop)
                     assert int(c["stable"]) == int(dm.stable)
-                    assert float(c["disk_margin"]) == dm.multiloop.alpha
+                    # to rounding, not bit for bit: lti.evaluate picks its engine for a few
+                    # points by whether ("modal", id(ss)) is already a key of _FORM_CACHE, so
+                    # the last bits depend on what the process computed before (a 1-ulp
+                    # difference seen in full-suite runs)
+                    assert float(c["disk_margin"]) == pytest.approx(dm.multiloop.alpha,
+                                                                    rel=1e-12)
                 con = aeroftc.reconfigure_within_limits(model, names)
                 assert float(c["constrained_eps"]) == con.eps
                 assert int(c["constrained_ok"]) == 1
