@@ -335,10 +335,13 @@ def test_loop_at_a_time_mask_equals_the_reference(monkeypatch: pytest.MonkeyPatc
         np.testing.assert_array_equal(a.omega, b.omega)
 
 
-@pytest.mark.parametrize("m", [2, 3])
-def test_loop_at_a_time_batched_equals_one_gain_at_a_time(m: int) -> None:
-    """All k_o at once (batched det / cond / solve) against the loop over k_o, on a random
-    loop of m channels (m = 3: a 2 × 2 inner loop, np.linalg.cond and det) — bit for bit."""
+@pytest.mark.parametrize("m, block", [(2, None), (3, None), (3, 1), (2, 5)])
+def test_loop_at_a_time_batched_equals_one_gain_at_a_time(m: int, block: int | None,
+                                                          monkeypatch: pytest.MonkeyPatch
+                                                          ) -> None:
+    """Many k_o at once (batched det / cond / solve, in blocks) against the loop over k_o, on
+    a random loop of m channels (m = 3: a 2 × 2 inner loop, np.linalg.cond and det) — bit
+    for bit; ``block`` forces blocks of that many k_o."""
     rng = np.random.default_rng(0)                  # a stable A, masks partly stable
     A = rng.normal(size=(5, 5)) - 2.0 * np.eye(5)
     loop = aeroftc.Loop(control.ss(A, rng.normal(size=(5, m)), rng.normal(size=(m, 5)),
@@ -348,6 +351,8 @@ def test_loop_at_a_time_batched_equals_one_gain_at_a_time(m: int) -> None:
     sw = regions._sweep(view, (0, 1), (0.0, g1[1], 0.0, g2[1]), 15, 13, None)
     omega, Lw = regions._method_grid(view, sw)
     P, r0, _ = regions._pole_counts(view)
+    if block is not None:
+        monkeypatch.setattr(regions, "_INNER_BLOCK", block * omega.size * (m - 1) ** 2)
     for c, o, gc, go in ((0, 1, g1, g2), (1, 0, g2, g1)):
         new = regions._loop_at_a_time(view, c, o, gc, go, omega, Lw, P, r0)
         old = ref_loop_at_a_time(view, c, o, gc, go, omega, Lw, P, r0)

@@ -2323,6 +2323,9 @@ def _pair_turns(f1: np.ndarray, f2: np.ndarray, swap: np.ndarray) -> np.ndarray:
     return turns
 
 
+_INNER_BLOCK = 2_000_000   # matrix entries of the inner loops solved at once (loop at a time)
+
+
 def _loop_at_a_time(view: _LoopView, c: int, o: int, gc: np.ndarray, go: np.ndarray,
                     omega: np.ndarray, Lw: np.ndarray, P: int,
                     r0: int) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
@@ -2342,36 +2345,45 @@ def _loop_at_a_time(view: _LoopView, c: int, o: int, gc: np.ndarray, go: np.ndar
     mask = np.zeros((nc, no), bool)
     bc, bo, bw = [], [], []
     r = len(rest)
-    # the inner loops (the other channels closed, channel c open) at every k_o at once
-    kO = np.ones((no, r))
-    kO[:, pos_o] = go
-    M_in = np.eye(r)[None, None] + kO[:, None, :, None] * L_OO[None]   # I + K_O L_OO
-    with np.errstate(all="ignore"):
-        F_in = np.linalg.det(M_in) if r > 1 else M_in[:, :, 0, 0]       # (no, N)
-        # I + K_O L_OO singular (an ill-posed static inner loop, or an inner pole exactly
-        # on the boundary): not stable at this k_o; solve the others
-        fin = np.all(np.isfinite(M_in), axis=(2, 3))
-        cond = np.full(fin.shape, np.inf)
-        if r == 1:
-            # a 1 × 1 matrix: σ/σ = 1, or ∞ where σ = |x| is 0 or overflows (what
-            # np.linalg.cond returns, without an SVD per frequency)
-            mag = np.abs(M_in[fin][:, 0, 0])
-            cond[fin] = np.where((mag > 0) & np.isfinite(mag), 1.0, np.inf)
-        else:
-            cond[fin] = np.linalg.cond(M_in[fin])
-        well = cond < 1e12
-        M_safe = np.where(well[:, :, None, None], M_in, np.eye(r)[None, None])
-        X = np.linalg.solve(M_safe, (kO[:, None, :] * L_Oc[None])[:, :, :, None])[:, :, :, 0]
-        X[~well] = np.nan
+    # the inner loops (the other channels closed, channel c open), many k_o at once (blocks
+    # of at most ~2M matrix entries)
+    N = Lt.shape[0]
+    F_in = np.empty((no, N), complex)
+    L_eff_all = np.empty((no, N), complex)
+    well_all = np.empty(no, bool)
+    block = max(1, _INNER_BLOCK // max(1, N * r * r))
+    for lo in range(0, no, block):
+        kO = np.ones((min(block, no - lo), r))
+        kO[:, pos_o] = go[lo:lo + block]
+        M_in = np.eye(r)[None, None] + kO[:, None, :, None] * L_OO[None]   # I + K_O L_OO
+        with np.errstate(all="ignore"):
+            F_in[lo:lo + block] = np.linalg.det(M_in) if r > 1 else M_in[:, :, 0, 0]
+            # I + K_O L_OO singular (an ill-posed static inner loop, or an inner pole exactly
+            # on the boundary): not stable at this k_o; solve the others
+            fin = np.all(np.isfinite(M_in), axis=(2, 3))
+            cond = np.full(fin.shape, np.inf)
+            if r == 1:
+                # a 1 × 1 matrix: σ/σ = 1, or ∞ where σ = |x| is 0 or overflows (what
+                # np.linalg.cond returns, without an SVD per frequency)
+                mag = np.abs(M_in[fin][:, 0, 0])
+                cond[fin] = np.where((mag > 0) & np.isfinite(mag), 1.0, np.inf)
+            else:
+                cond[fin] = np.linalg.cond(M_in[fin])
+            well = cond < 1e12
+            well_all[lo:lo + block] = well.all(axis=1)
+            M_safe = np.where(well[:, :, None, None], M_in, np.eye(r)[None, None])
+            X = np.linalg.solve(M_safe, (kO[:, None, :] * L_Oc[None])[:, :, :, None])[..., 0]
+            X[~well] = np.nan
+            for b in range(X.shape[0]):
+                L_eff_all[lo + b] = L_cc - np.einsum("Nr,Nr->N", L_cO, X[b])  # paper 2, eq. 7
     t_in, q_in = _winding(F_in, omega)
     Z_in = P - t_in + q_in / 2
     for j, k_o in enumerate(go):
-        with np.errstate(all="ignore"):
-            L_eff = L_cc - np.einsum("Nr,Nr->N", L_cO, X[j])           # paper 2, eq. 7
+        L_eff = L_eff_all[j]
         F_out = 1.0 + gc[:, None] * L_eff[None, :]
         t_out, q_out = _winding(F_out, omega)
         Z = Z_in[j] - t_out + q_out / 2
-        mask[:, j] = (np.rint(Z) == 0) & (q_in[j] + q_out == r0) & bool(well[j].all())
+        mask[:, j] = (np.rint(Z) == 0) & (q_in[j] + q_out == r0) & bool(well_all[j])
         # crossings of the real axis: k_c = −1 / L_eff(jω*)
         im = L_eff.imag
         with np.errstate(all="ignore"):
