@@ -1912,26 +1912,115 @@ def _pole_counts(view: _LoopView) -> tuple[int, int, bool]:
     return int(unst.sum()), int(at_one.sum()), bool(on.any())
 
 
+def _pole_order(abs0: np.ndarray, abs1: np.ndarray, omega: np.ndarray, i1: int) -> np.ndarray:
+    """``q`` from ``|F|`` at ``omega[0]`` and ``omega[i1]`` (see :func:`_winding`)."""
+    with np.errstate(divide="ignore", invalid="ignore"):
+        slope = (np.log(abs1) - np.log(abs0)) / math.log(omega[i1] / omega[0])
+    q: np.ndarray = np.rint(-np.nan_to_num(slope, nan=0.0, posinf=0.0, neginf=0.0))
+    return q
+
+
+def _first_decade(omega: np.ndarray) -> int:
+    i1 = int(np.searchsorted(omega, 10.0 * omega[0]))
+    return min(max(i1, 1), omega.size - 1)
+
+
+def _winding_reference(F: np.ndarray) -> np.ndarray:
+    """Σ angle(F[k+1]/F[k]) / π along the last axis (NaN increments skipped), densely."""
+    with np.errstate(divide="ignore", invalid="ignore"):
+        inc = np.angle(F[..., 1:] / F[..., :-1])
+        turns: np.ndarray = np.nansum(inc, axis=-1) / math.pi
+    return turns
+
+
+def _irregular_rows(*parts: np.ndarray) -> np.ndarray:
+    """Rows (all axes but the last) with a non-finite or an exactly zero sample in
+    any of the complex arrays given as ``re, im, re, im, …``."""
+    bad = np.zeros(parts[0].shape[:-1], bool)
+    with np.errstate(all="ignore"):
+        for re, im in zip(parts[::2], parts[1::2], strict=True):
+            # a sum is finite iff every term is (or overflows: then the reference, harmlessly)
+            bad |= ~np.isfinite(re.sum(axis=-1) + im.sum(axis=-1))
+            zero = re == 0
+            if zero.any():
+                bad |= (zero & (im == 0)).any(axis=-1)
+    return bad
+
+
+def _axis_crossings(re0: np.ndarray, im0: np.ndarray, re1: np.ndarray, im1: np.ndarray,
+                    low0: np.ndarray, low1: np.ndarray) -> np.ndarray:
+    """Signed crossings of the negative real axis by the segments ``z0 → z1`` (2-D,
+    segments on the last axis), summed per row: +1 counter-clockwise, −1 clockwise.
+
+    ``low = Im z < 0`` (a sample on the axis counts as above it, the convention of
+    :func:`_arg_above`).  Only the segments whose ``low`` changes are evaluated: the
+    crossing lies on the negative real axis iff the cross product
+    ``Re z0 Im z1 − Im z0 Re z1`` has the sign of the turn (``> 0`` going down, ``< 0`` up).
+    """
+    r, k = np.nonzero(low0 != low1)
+    x = re0[r, k] * im1[r, k] - im0[r, k] * re1[r, k]
+    down = low1[r, k]
+    s = (down & (x > 0)).astype(float) - (~down & (x < 0))
+    out: np.ndarray = np.bincount(r, weights=s, minlength=low0.shape[0])
+    return out
+
+
+def _arg_above(re: np.ndarray, im: np.ndarray) -> np.ndarray:
+    """arg z in (−π, π], a sample on the negative real axis (either signed zero) at +π."""
+    out: np.ndarray = np.arctan2(im + 0.0, re)
+    return out
+
+
+def _polygon_turns(re: np.ndarray, im: np.ndarray) -> np.ndarray:
+    """``Σ_k angle(F[k+1]/F[k]) / π`` along the last axis of the 2-D ``F = re + j im``,
+    without a complex temporary: the winding of the polygon through the samples is
+    ``(arg F_end − arg F_0)/π + 2 × (signed crossings of the negative real axis)``.
+
+    Equal to :func:`_winding_reference` up to rounding (a segment passing within
+    rounding of the origin, an increment of ±π, is ambiguous in both).  Rows with a
+    non-finite or zero sample take the reference (its ``nansum`` semantics).
+    """
+    low = im < 0
+    cross = _axis_crossings(re[:, :-1], im[:, :-1], re[:, 1:], im[:, 1:],
+                            low[:, :-1], low[:, 1:])
+    turns: np.ndarray = ((_arg_above(re[:, -1], im[:, -1]) - _arg_above(re[:, 0], im[:, 0]))
+                         / math.pi + 2.0 * cross)
+    bad = _irregular_rows(re, im)
+    if bad.any():
+        F = np.empty(re[bad].shape, complex)
+        F.real, F.imag = re[bad], im[bad]
+        turns[bad] = _winding_reference(F)
+    return turns
+
+
 def _winding(F: np.ndarray, omega: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Phase change (in units of π) of F along the ω grid, and its pole order q at ω → 0.
 
-    ``F`` has frequency on the last axis.  Near ``ω = 0`` F behaves like
-    ``c (jω)^(−q)``; ``q`` is read from the slope of ``log|F|`` over the first
-    decade of the grid.
+    ``F`` has frequency on the last axis.  The phase change is ``Σ angle(F[k+1]/F[k])``
+    (non-finite increments skipped), counted by :func:`_polygon_turns`.  Near ``ω = 0``
+    F behaves like ``c (jω)^(−q)``; ``q`` is read from the slope of ``log|F|`` over the
+    first decade of the grid.
     """
-    with np.errstate(divide="ignore", invalid="ignore"):
-        inc = np.angle(F[..., 1:] / F[..., :-1])
-        turns = np.nansum(inc, axis=-1) / math.pi
-        i1 = int(np.searchsorted(omega, 10.0 * omega[0]))
-        i1 = min(max(i1, 1), omega.size - 1)
-        slope = (np.log(np.abs(F[..., i1])) - np.log(np.abs(F[..., 0]))) / \
-            math.log(omega[i1] / omega[0])
-    q = np.rint(-np.nan_to_num(slope, nan=0.0, posinf=0.0, neginf=0.0))
+    F = np.asarray(F)
+    shape = F.shape[:-1]
+    F2 = F.reshape(-1, F.shape[-1])
+    return _winding_parts(F2.real, F2.imag, omega, shape)
+
+
+def _winding_parts(re: np.ndarray, im: np.ndarray, omega: np.ndarray,
+                   shape: tuple[int, ...] | None = None) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`_winding` of ``F = re + j im`` (2-D, frequency on the last axis)."""
+    i1 = _first_decade(omega)
+    turns = _polygon_turns(re, im)
+    q = _pole_order(np.hypot(re[:, 0], im[:, 0]), np.hypot(re[:, i1], im[:, i1]), omega, i1)
+    if shape is not None:
+        return turns.reshape(shape), q.reshape(shape)
     return turns, q
 
 
 def _nyquist_chunks(npts: int, nw: int) -> int:
-    return max(1, int(3_000_000 // max(nw, 1)))
+    # ~300 000 samples a chunk: the temporaries stay in cache (3 000 000 was 2× slower)
+    return max(1, int(300_000 // max(nw, 1)))
 
 
 def _edge_points(stable: np.ndarray, g1: np.ndarray, g2: np.ndarray,
@@ -2024,9 +2113,23 @@ def _run_method(name: str, view: _LoopView, ch: tuple[int, int], g1: np.ndarray,
         a, b, c, d = coef
         k1f, k2f = K1.ravel(), K2.ravel()
 
+        parts = [(u.real.copy(), u.imag.copy()) for u in (a, b, c, d)]
+
         def count_det(sl: slice) -> tuple[np.ndarray, np.ndarray]:
             x, y = k1f[sl, None], k2f[sl, None]
-            return _winding(a + b * x + c * y + d * x * y, omega)
+            # Re and Im of a + b·x + c·y + d·x·y, the real x, y applied to each part in the
+            # order complex arithmetic rounds them (the same bits, no complex temporary)
+            re_im = []
+            for (ar, br, cr, dr) in zip(*parts, strict=True):
+                f = br * x
+                f += ar
+                t = cr * y
+                f += t
+                np.multiply(dr, x, out=t)
+                t *= y
+                f += t
+                re_im.append(f)
+            return _winding_parts(re_im[0], re_im[1], omega)
 
         return _counted_domain(
             "return_difference", count_det, _nyquist_chunks(n1 * n2, omega.size),
@@ -2114,20 +2217,22 @@ def _loci_turns(kk: np.ndarray, Lt: np.ndarray,
     N = Lt.shape[0]
     with np.errstate(all="ignore"):
         if m == 2:
-            tr = kk[:, None, 0] * Lt[None, :, 0, 0] + kk[:, None, 1] * Lt[None, :, 1, 1]
-            det = (kk[:, 0] * kk[:, 1])[:, None] * (Lt[:, 0, 0] * Lt[:, 1, 1]
-                                                     - Lt[:, 0, 1] * Lt[:, 1, 0])[None, :]
-            root = np.sqrt(tr * tr / 4 - det)
-            f1 = 1.0 + tr / 2 + root                                  # 1 + λ (raw order)
-            f2 = 1.0 + tr / 2 - root
-            d_same = np.abs(f1[:, 1:] - f1[:, :-1]) + np.abs(f2[:, 1:] - f2[:, :-1])
-            d_swap = np.abs(f2[:, 1:] - f1[:, :-1]) + np.abs(f1[:, 1:] - f2[:, :-1])
+            f1, f2 = _loci_pair(kk, Lt)
+            # the pairing of consecutive frequencies that moves the two loci least
+            d = np.empty((p, N - 1), complex)
+            np.subtract(f1[:, 1:], f1[:, :-1], out=d)
+            d_same = np.abs(d)
+            np.subtract(f2[:, 1:], f2[:, :-1], out=d)
+            d_same += np.abs(d)
+            np.subtract(f2[:, 1:], f1[:, :-1], out=d)
+            d_swap = np.abs(d)
+            np.subtract(f1[:, 1:], f2[:, :-1], out=d)
+            d_swap += np.abs(d)
             swap = d_swap < d_same
-            p1, p2 = np.angle(f1), np.angle(f2)
-            inc = np.where(swap, _wrap(p2[:, 1:] - p1[:, :-1]) + _wrap(p1[:, 1:] - p2[:, :-1]),
-                           _wrap(p1[:, 1:] - p1[:, :-1]) + _wrap(p2[:, 1:] - p2[:, :-1]))
-            turns = np.nansum(inc, axis=1) / math.pi
-            _, q = _winding(f1 * f2, omega)
+            turns = _pair_turns(f1, f2, swap)
+            i1 = _first_decade(omega)
+            ends = np.abs(f1[:, [0, i1]] * f2[:, [0, i1]])            # |Π(1 + λᵢ)| there
+            q = _pole_order(ends[:, 0], ends[:, 1], omega, i1)
             return turns, q
         M = kk[:, None, :, None] * Lt[None]                             # (p, N, m, m)
         f = 1.0 + np.linalg.eigvals(M)                                  # (p, N, m) raw order
@@ -2146,6 +2251,79 @@ def _loci_turns(kk: np.ndarray, Lt: np.ndarray,
         turns = np.nansum(inc, axis=1) / math.pi
         _, q = _winding(np.prod(f, axis=2), omega)
         return turns, q
+
+
+def _scaled_rows(k: np.ndarray, row: np.ndarray) -> np.ndarray:
+    """``k[:, None] * row[None, :]`` (real ``k``, complex ``row``), each distinct ``k`` once."""
+    u, inv = np.unique(k, return_inverse=True)
+    out: np.ndarray = (u[:, None] * row[None, :])[inv.reshape(-1)]
+    return out
+
+
+def _loci_pair(kk: np.ndarray, Lt: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """``1 + λ₁,₂`` of ``diag(k) L`` (2 × 2) in raw order: ``1 + tr/2 ± √(tr²/4 − det)``.
+
+    Rows are the gains ``kk`` (p × 2), columns the frequencies of ``Lt`` (N × 2 × 2).
+    The products of the few distinct gains with ``L`` are formed once, the rest in
+    place, by the same floating-point operations as the plain expression (the same bits).
+    """
+    tr = _scaled_rows(kk[:, 0], Lt[:, 0, 0])
+    tr += _scaled_rows(kk[:, 1], Lt[:, 1, 1])
+    det = _scaled_rows(kk[:, 0] * kk[:, 1], Lt[:, 0, 0] * Lt[:, 1, 1] - Lt[:, 0, 1] * Lt[:, 1, 0])
+    root = np.multiply(tr, tr)
+    root /= 4
+    root -= det
+    np.sqrt(root, out=root)
+    half = np.divide(tr, 2, out=det)
+    half += 1.0
+    f1 = half + root
+    np.subtract(half, root, out=half)
+    return f1, half
+
+
+def _pair_turns_reference(f1: np.ndarray, f2: np.ndarray, swap: np.ndarray) -> np.ndarray:
+    """Σ over both tracked loci of the wrapped phase increments / π, densely (NaN skipped)."""
+    p1, p2 = np.angle(f1), np.angle(f2)
+    inc = np.where(swap, _wrap(p2[:, 1:] - p1[:, :-1]) + _wrap(p1[:, 1:] - p2[:, :-1]),
+                   _wrap(p1[:, 1:] - p1[:, :-1]) + _wrap(p2[:, 1:] - p2[:, :-1]))
+    turns: np.ndarray = np.nansum(inc, axis=1) / math.pi
+    return turns
+
+
+def _pair_turns(f1: np.ndarray, f2: np.ndarray, swap: np.ndarray) -> np.ndarray:
+    """Phase change (units of π) of two loci ``f1, f2`` (rows × frequency), summed, where
+    ``swap[:, k]`` pairs ``f1[k] → f2[k+1]`` and ``f2[k] → f1[k+1]``.
+
+    Each locus step contributes its wrapped phase increment; summed over both loci the
+    unwrapped parts telescope to ``arg f1 + arg f2`` at the end minus the start whatever
+    the pairing, so the total is that plus 2 × the signed crossings of the negative real
+    axis by the paired segments (:func:`_axis_crossings`).  Equal to
+    :func:`_pair_turns_reference` up to rounding; rows with a non-finite or zero sample
+    take it.
+    """
+    r1, i1, r2, i2 = f1.real, f1.imag, f2.real, f2.imag
+    low1, low2 = i1 < 0, i2 < 0
+    nxt = slice(1, None)
+    to1 = np.where(swap, low2[:, nxt], low1[:, nxt])        # the step taken by f1[k]
+    to2 = np.where(swap, low1[:, nxt], low2[:, nxt])        # and by f2[k]
+    cross = np.zeros(f1.shape[0])
+    for src_r, src_i, low, to, a, b in ((r1, i1, low1, to1, f2, f1), (r2, i2, low2, to2, f1, f2)):
+        r, k = np.nonzero(low[:, :-1] != to)
+        dst = np.where(swap[r, k], a[r, k + 1], b[r, k + 1])
+        x = src_r[r, k] * dst.imag - src_i[r, k] * dst.real
+        down = to[r, k]
+        cross += np.bincount(r, weights=(down & (x > 0)).astype(float) - (~down & (x < 0)),
+                             minlength=f1.shape[0])
+    turns: np.ndarray = ((_arg_above(r1[:, -1], i1[:, -1]) + _arg_above(r2[:, -1], i2[:, -1])
+                          - _arg_above(r1[:, 0], i1[:, 0]) - _arg_above(r2[:, 0], i2[:, 0]))
+                         / math.pi + 2.0 * cross)
+    bad = _irregular_rows(r1, i1, r2, i2)
+    if bad.any():
+        turns[bad] = _pair_turns_reference(f1[bad], f2[bad], swap[bad])
+    return turns
+
+
+_INNER_BLOCK = 2_000_000   # matrix entries of the inner loops solved at once (loop at a time)
 
 
 def _loop_at_a_time(view: _LoopView, c: int, o: int, gc: np.ndarray, go: np.ndarray,
@@ -2167,28 +2345,45 @@ def _loop_at_a_time(view: _LoopView, c: int, o: int, gc: np.ndarray, go: np.ndar
     mask = np.zeros((nc, no), bool)
     bc, bo, bw = [], [], []
     r = len(rest)
-    for j, k_o in enumerate(go):
-        kO = np.ones(r)
-        kO[pos_o] = k_o
-        M_in = np.eye(r)[None] + kO[None, :, None] * L_OO             # I + K_O L_OO
+    # the inner loops (the other channels closed, channel c open), many k_o at once (blocks
+    # of at most ~2M matrix entries)
+    N = Lt.shape[0]
+    F_in = np.empty((no, N), complex)
+    L_eff_all = np.empty((no, N), complex)
+    well_all = np.empty(no, bool)
+    block = max(1, _INNER_BLOCK // max(1, N * r * r))
+    for lo in range(0, no, block):
+        kO = np.ones((min(block, no - lo), r))
+        kO[:, pos_o] = go[lo:lo + block]
+        M_in = np.eye(r)[None, None] + kO[:, None, :, None] * L_OO[None]   # I + K_O L_OO
         with np.errstate(all="ignore"):
-            F_in = np.linalg.det(M_in) if r > 1 else M_in[:, 0, 0]
+            F_in[lo:lo + block] = np.linalg.det(M_in) if r > 1 else M_in[:, :, 0, 0]
             # I + K_O L_OO singular (an ill-posed static inner loop, or an inner pole exactly
             # on the boundary): not stable at this k_o; solve the others
-            fin = np.all(np.isfinite(M_in), axis=(1, 2))
-            cond = np.full(M_in.shape[0], np.inf)
-            cond[fin] = np.linalg.cond(M_in[fin])
+            fin = np.all(np.isfinite(M_in), axis=(2, 3))
+            cond = np.full(fin.shape, np.inf)
+            if r == 1:
+                # a 1 × 1 matrix: σ/σ = 1, or ∞ where σ = |x| is 0 or overflows (what
+                # np.linalg.cond returns, without an SVD per frequency)
+                mag = np.abs(M_in[fin][:, 0, 0])
+                cond[fin] = np.where((mag > 0) & np.isfinite(mag), 1.0, np.inf)
+            else:
+                cond[fin] = np.linalg.cond(M_in[fin])
             well = cond < 1e12
-            M_safe = np.where(well[:, None, None], M_in, np.eye(r)[None])
-            X = np.linalg.solve(M_safe, (kO[None, :] * L_Oc)[:, :, None])[:, :, 0]
+            well_all[lo:lo + block] = well.all(axis=1)
+            M_safe = np.where(well[:, :, None, None], M_in, np.eye(r)[None, None])
+            X = np.linalg.solve(M_safe, (kO[:, None, :] * L_Oc[None])[:, :, :, None])[..., 0]
             X[~well] = np.nan
-            L_eff = L_cc - np.einsum("Nr,Nr->N", L_cO, X)             # paper 2, eq. 7
-        t_in, q_in = _winding(F_in, omega)
-        Z_in = P - t_in + q_in / 2
+            for b in range(X.shape[0]):
+                L_eff_all[lo + b] = L_cc - np.einsum("Nr,Nr->N", L_cO, X[b])  # paper 2, eq. 7
+    t_in, q_in = _winding(F_in, omega)
+    Z_in = P - t_in + q_in / 2
+    for j, k_o in enumerate(go):
+        L_eff = L_eff_all[j]
         F_out = 1.0 + gc[:, None] * L_eff[None, :]
         t_out, q_out = _winding(F_out, omega)
-        Z = Z_in - t_out + q_out / 2
-        mask[:, j] = (np.rint(Z) == 0) & (q_in + q_out == r0) & bool(well.all())
+        Z = Z_in[j] - t_out + q_out / 2
+        mask[:, j] = (np.rint(Z) == 0) & (q_in[j] + q_out == r0) & bool(well_all[j])
         # crossings of the real axis: k_c = −1 / L_eff(jω*)
         im = L_eff.imag
         with np.errstate(all="ignore"):
