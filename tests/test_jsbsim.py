@@ -562,3 +562,45 @@ def test_f16_bare_small_doublets_linear_matches_nonlinear(f16_bare, cmd, states)
     lin = aeroftc.simulate(f16_bare, cmd, t_final=10.0)
     nl = aeroftc.simulate(f16_bare, cmd, t_final=10.0, engine="jsbsim")
     assert max(nl.deviation_from(lin, states).values()) < DOUBLET_TOL
+
+
+def _c172p_with_second_writers(tmp_path):
+    """A copy of JSBSim's c172p whose pitch channel has two more writers of the elevator
+    position, ahead of its own (so the aerosurface_scale stays the last writer): a pitch-rate
+    feedback and a pure trim command."""
+    import shutil
+    from pathlib import Path
+
+    import jsbsim
+
+    root = tmp_path / "src"
+    shutil.copytree(Path(jsbsim.get_default_root_dir()) / "aircraft" / "c172p", root / "c172p")
+    f = root / "c172p" / "c172p.xml"
+    extra = ("<pure_gain name=\"Pitch Rate Leak\"><input>velocities/q-aero-rad_sec</input>"
+             "<gain>0.1</gain><output>fcs/elevator-pos-rad</output></pure_gain>"
+             "<pure_gain name=\"Trim Writer\"><input>fcs/pitch-trim-cmd-norm</input>"
+             "<gain>0.01</gain><output>fcs/elevator-pos-rad</output></pure_gain>")
+    text = f.read_text()
+    anchor = '<summer name="Pitch Trim Sum">'
+    assert anchor in text
+    f.write_text(text.replace(anchor, extra + anchor, 1))
+    return root
+
+
+def test_bare_build_redirects_a_feedback_second_writer_of_a_pure_chain(tmp_path):
+    """The redirect of second writers asks whether the *second writer* is computed from
+    commands only, not whether the chain it writes into is: a pitch-rate feedback writing the
+    c172p's (pure) elevator chain is redirected, a pure trim writer is kept."""
+    import xml.etree.ElementTree as ET
+
+    from aeroftc.jsbsim_model import _build_folder, _condition
+
+    root = _c172p_with_second_writers(tmp_path)
+    cond = _condition("c172p", 4000, None, 100.0, 0.0, None, None, False, None)
+    out = tmp_path / "out"
+    _build_folder(cond, root, out)
+    tree = ET.parse(out / "c172p" / "c172p.xml")
+    outs = {el.attrib["name"]: el.find("output").text for el in tree.iter("pure_gain")
+            if el.attrib.get("name") in ("Pitch Rate Leak", "Trim Writer")}
+    assert outs["Pitch Rate Leak"].startswith("aeroftc/unused-")
+    assert outs["Trim Writer"] == "fcs/elevator-pos-rad"

@@ -698,10 +698,14 @@ def _build_folder(cond: JSBSimCondition, src_root: Path,
         # a second writer of a chain property outside the chain (the f16's yaw PID also writes
         # fcs/rudder-pos-norm, which its rudder kinematic writes: the feedback leaks into the
         # rudder on frames where the kinematic does not rewrite it) writes elsewhere instead
+        # (whether the second writer itself is computed from commands only: asking it of
+        # the property would ask it of the chain's own writer)
         for k, c in enumerate(comps):
+            writes_pure = c.tag != "switch" and bool(c.inputs) and all(
+                pure(i) for i in c.inputs)
             for o_el in c.el.findall("output"):
                 o = (o_el.text or "").strip()
-                if o in chain and producer.get(o) is not c and not pure(o_el.text or ""):
+                if o in chain and producer.get(o) is not c and not writes_pure:
                     o_el.text = f"aeroftc/unused-{k}"
         command_derived: dict[str, bool] = {}
 
