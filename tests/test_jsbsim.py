@@ -604,3 +604,28 @@ def test_bare_build_redirects_a_feedback_second_writer_of_a_pure_chain(tmp_path)
             if el.attrib.get("name") in ("Pitch Rate Leak", "Trim Writer")}
     assert outs["Pitch Rate Leak"].startswith("aeroftc/unused-")
     assert outs["Trim Writer"] == "fcs/elevator-pos-rad"
+
+
+def test_missing_system_files_refusal_leaves_a_way_round_by_effectors(tmp_path):
+    """The global5000 names two system files it does not ship (GNCUtilities, Autopilot) and
+    nothing writes its spoilers; its elevator, aileron, rudder and speedbrake are written.
+    Refused by default (the spoilers would be silently frozen), but effectors=[...] not naming
+    the spoilers is the caller's choice and builds, as the refusal's message says."""
+    from pathlib import Path
+
+    import jsbsim
+
+    from aeroftc.jsbsim_model import _build_folder, _condition
+
+    src = Path(jsbsim.get_default_root_dir()) / "aircraft"
+    cond = _condition("global5000", 20000, 0.6, None, 0.0, None, None, False, None)
+    with pytest.raises(ModelError, match=r"spoiler-pos-norm.*pass effectors="):
+        _build_folder(cond, src, tmp_path / "a")
+    cond = _condition("global5000", 20000, 0.6, None, 0.0, None,
+                      ["elevator", "aileron", "rudder"], False, None)
+    _, effs = _build_folder(cond, src, tmp_path / "b")
+    assert {"elevator", "aileron", "rudder"} <= {e.name for e in effs}
+    cond = _condition("global5000", 20000, 0.6, None, 0.0, None, ["elevator", "spoiler"],
+                      False, None)
+    with pytest.raises(ModelError, match="spoiler-pos-norm"):
+        _build_folder(cond, src, tmp_path / "c")

@@ -552,13 +552,17 @@ def _build_folder(cond: JSBSimCondition, src_root: Path,
     # the surfaces would silently be missing from B (and frozen in the flight)
     orphans = [p for p in reads if p not in producer and _SURFACE_POSITION.search(p)
                and not _NOT_EFFECTORS.search(p)]
-    if orphans and missing:
+    # (effectors=[...] not naming them is the caller's choice to fly without them: the
+    # global5000's spoilers are such orphans, its other surfaces are written)
+    if orphans and missing and (cond.effectors is None or any(
+            _effector_name(p, reads) in cond.effectors for p in orphans)):
         raise ModelError(
             f"JSBSim aircraft {cond.aircraft!r}: its aerodynamics reads {', '.join(orphans)}, "
             f"which no flight-control component writes: the system file(s) "
             f"{', '.join(missing)} it names are not in {folder} (nor in {folder / 'Systems'}); "
             "JSBSim alone cannot move those surfaces. Add the files (e.g. from the aircraft's "
-            "FlightGear package) or use another aircraft")
+            "FlightGear package), use another aircraft, or pass effectors=[...] (CLI: "
+            "--effectors) naming only the other effectors to fly without them")
     # a position is an effector when the aerodynamics reads it, a component writes it and
     # it is not computed from another effector (elevator-pos-norm from elevator-pos-rad)
     # a switch between constant positions is a schedule, not a commanded surface (the F-16's
