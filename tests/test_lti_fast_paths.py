@@ -209,3 +209,30 @@ def test_engine_choice_ignores_a_stale_cache_entry_at_a_recycled_address(monkeyp
     assert lti._modal_ok(ss, 3) is False            # 3 points: the Schur engine, as uncached
     lti._cached_form("modal", ss, lti._modal_form)  # now really cached: the modal test runs
     assert lti._cache_has("modal", ss)
+
+
+def test_dtrevc_lookup_leaves_ctypes_pythonapi_prototypes_alone(
+        monkeypatch: pytest.MonkeyPatch) -> None:
+    """Looking dtrevc up must not set restype/argtypes on ctypes.pythonapi's shared function
+    objects (another library's prototypes for PyCapsule_GetPointer would be overwritten)."""
+    import ctypes
+
+    f = ctypes.pythonapi.PyCapsule_GetPointer
+    g = ctypes.pythonapi.PyCapsule_GetName
+    monkeypatch.setattr(f, "argtypes", [ctypes.c_void_p, ctypes.c_char_p])
+    monkeypatch.setattr(f, "restype", ctypes.c_size_t)
+    monkeypatch.setattr(g, "argtypes", [ctypes.c_void_p])
+    monkeypatch.setattr(g, "restype", ctypes.c_void_p)
+    monkeypatch.setattr(lti, "_TREVC", [])
+    fn = lti._lapack_trevc()
+    assert f.argtypes == [ctypes.c_void_p, ctypes.c_char_p] and f.restype is ctypes.c_size_t
+    assert g.argtypes == [ctypes.c_void_p] and g.restype is ctypes.c_void_p
+    # and the lookup itself still works (scipy ships the capsule here)
+    import scipy.linalg.cython_lapack as cl
+    if "dtrevc" in getattr(cl, "__pyx_capi__", {}):
+        assert fn is not None
+        T = np.triu(np.random.default_rng(1).normal(size=(50, 50)))
+        monkeypatch.setattr(lti, "_TREVC_MIN", 0)
+        wr, wi, vr, info = lti._quasi_triangular_eig(T)
+        assert info == 0
+        np.testing.assert_allclose(T @ vr, vr * wr[None, :], atol=1e-10)

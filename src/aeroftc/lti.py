@@ -920,12 +920,15 @@ def _lapack_trevc() -> Any:
             import scipy.linalg.cython_lapack as cython_lapack
 
             capsule = cython_lapack.__pyx_capi__["dtrevc"]  # Cython's C-API table
+            # private prototypes of the two C-API calls: setting restype/argtypes on
+            # ctypes.pythonapi's shared function objects would change them for every other
+            # user of ctypes.pythonapi in the process
             api = ctypes.pythonapi
-            api.PyCapsule_GetName.restype = ctypes.c_char_p
-            api.PyCapsule_GetName.argtypes = [ctypes.py_object]
-            api.PyCapsule_GetPointer.restype = ctypes.c_void_p
-            api.PyCapsule_GetPointer.argtypes = [ctypes.py_object, ctypes.c_char_p]
-            name = api.PyCapsule_GetName(capsule)
+            get_name = ctypes.PYFUNCTYPE(ctypes.c_char_p, ctypes.py_object)(
+                ("PyCapsule_GetName", api))
+            get_pointer = ctypes.PYFUNCTYPE(ctypes.c_void_p, ctypes.py_object, ctypes.c_char_p)(
+                ("PyCapsule_GetPointer", api))
+            name = get_name(capsule)
             # void dtrevc(char*, char*, int*, int*, double*, int*, double*, int*, double*,
             #             int*, int*, int*, double*, int*): every argument by address
             # exactly LAPACK's LP64 types (a build with 64-bit integers, or another
@@ -936,7 +939,7 @@ def _lapack_trevc() -> Any:
             if len(kinds) == len(want) and all(
                     k == {"c": "char *", "i": "int *"}[w] if w != "d" else k.endswith("_d *")
                     for k, w in zip(kinds, want, strict=True)):
-                ptr = api.PyCapsule_GetPointer(capsule, name)
+                ptr = get_pointer(capsule, name)
                 fn = ctypes.CFUNCTYPE(None, *([ctypes.c_void_p] * 14))(ptr)
         except (ImportError, KeyError, AttributeError, TypeError, ValueError, OSError):
             fn = None
