@@ -156,3 +156,17 @@ def test_json_safe_of_lists_and_arrays_is_the_elementwise_cleaning(
     ints = np.arange(len(floats)) - 2
     assert json_safe(ints) == _jsonable(ints) == list(range(-2, len(floats) - 2))
     assert all(type(v) is int for v in json_safe(ints))
+
+
+def test_json_safe_of_long_double_arrays_and_scalars_is_strict_json() -> None:
+    # a longdouble array's tolist() holds np.longdouble items, not Python floats: they must be
+    # cleaned like any other number (the fast path for plain arrays is for float64 and below)
+    from aeroftc.report._model import _jsonable
+
+    ld = np.array([1.5, -2.25, 3.0], dtype=np.longdouble)
+    with_inf = np.array([1.5, np.inf, np.nan], dtype=np.longdouble)
+    for f in (json_safe, _jsonable):
+        assert json.loads(json.dumps(f(ld), allow_nan=False)) == [1.5, -2.25, 3.0]
+        assert json.loads(json.dumps(f(with_inf), allow_nan=False)) == [1.5, None, None]
+        assert json.dumps(f(np.longdouble(2.5)), allow_nan=False) == "2.5"
+        assert all(type(v) is float for v in f(ld))

@@ -58,7 +58,9 @@ def json_safe(obj: Any) -> Any:
     if isinstance(obj, complex | np.complexfloating):
         return [json_safe(float(obj.real)), json_safe(float(obj.imag))]
     if isinstance(obj, np.ndarray):
-        if obj.dtype.kind in "biu" or (obj.dtype.kind == "f" and bool(np.isfinite(obj).all())):
+        # (float64 and narrower: a longdouble array's tolist() gives np.longdouble items)
+        if obj.dtype.kind in "biu" or (obj.dtype.kind == "f" and obj.dtype.itemsize <= 8
+                                       and bool(np.isfinite(obj).all())):
             return obj.tolist()   # already plain: Python bools, ints, finite floats
         return json_safe(obj.tolist())
     if isinstance(obj, Mapping):

@@ -218,9 +218,13 @@ class ReportFiles:
 def _jsonable(obj: Any) -> Any:
     """Plain JSON types: arrays to lists, non-finite floats to None."""
     if isinstance(obj, np.ndarray):
-        if obj.dtype.kind in "biu" or (obj.dtype.kind == "f" and bool(np.isfinite(obj).all())):
+        # (float64 and narrower: a longdouble array's tolist() gives np.longdouble items)
+        if obj.dtype.kind in "biu" or (obj.dtype.kind == "f" and obj.dtype.itemsize <= 8
+                                       and bool(np.isfinite(obj).all())):
             return obj.tolist()   # already plain: Python bools, ints, finite floats
         return _jsonable(obj.tolist())
+    if isinstance(obj, np.floating):
+        return _jsonable(float(obj))   # item() of a longdouble is a longdouble again
     if isinstance(obj, np.generic):
         return _jsonable(obj.item())
     if isinstance(obj, bool) or obj is None or isinstance(obj, str | int):
