@@ -205,7 +205,10 @@ def flight_modes(model: Aircraft, *, trim_speed: float | None = None) -> ModeTab
         v = v / (v.max() or 1.0)
         cands.append((complex(lam[k]), v))
     lon = [c for c in cands if c[1][:4] @ c[1][:4] >= c[1][4:] @ c[1][4:]]
-    lat = [c for c in cands if c not in lon]
+    # by identity: `in` would compare (eigenvalue, ndarray) tuples, which raises for two
+    # exactly equal eigenvalues (one longitudinal, one lateral)
+    lon_ids = {id(c) for c in lon}
+    lat = [c for c in cands if id(c) not in lon_ids]
     names: dict[int, str] = {}
 
     def pick(group: list[tuple[complex, np.ndarray]], score: Any, name: str,
@@ -229,7 +232,7 @@ def flight_modes(model: Aircraft, *, trim_speed: float | None = None) -> ModeTab
     modes = []
     for c in cands:
         lam_k, v = c
-        name = names.get(id(c), "longitudinal" if c in lon else "lateral")
+        name = names.get(id(c), "longitudinal" if id(c) in lon_ids else "lateral")
         r = abs(lam_k)
         modes.append(Mode(
             name=name, eigenvalue=lam_k, frequency_rad_s=r,
