@@ -510,7 +510,7 @@ def test_a_lag_filter_after_a_clipped_summer_has_the_summers_range(tmp_path):
     from aeroftc.jsbsim_model import _build_folder, _condition
 
     cond = _condition("X15", 30000, 0.8, None, 0.0, None, None, False, None)
-    _, effs = _build_folder(cond, Path(jsbsim.get_default_root_dir()) / "aircraft", tmp_path)
+    _, effs, _ = _build_folder(cond, Path(jsbsim.get_default_root_dir()) / "aircraft", tmp_path)
     el = next(e for e in effs if e.name == "elevator")
     assert (el.lo, el.hi) == (-0.26, 0.61)
 
@@ -606,26 +606,18 @@ def test_bare_build_redirects_a_feedback_second_writer_of_a_pure_chain(tmp_path)
     assert outs["Trim Writer"] == "fcs/elevator-pos-rad"
 
 
-def test_missing_system_files_refusal_leaves_a_way_round_by_effectors(tmp_path):
+def test_surfaces_only_missing_files_would_move_are_held_and_said(tmp_path):
     """The global5000 names two system files it does not ship (GNCUtilities, Autopilot) and
-    nothing writes its spoilers; its elevator, aileron, rudder and speedbrake are written.
-    Refused by default (the spoilers would be silently frozen), but effectors=[...] not naming
-    the spoilers is the caller's choice and builds, as the refusal's message says."""
-    from pathlib import Path
-
-    import jsbsim
-
-    from aeroftc.jsbsim_model import _build_folder, _condition
-
-    src = Path(jsbsim.get_default_root_dir()) / "aircraft"
-    cond = _condition("global5000", 20000, 0.6, None, 0.0, None, None, False, None)
-    with pytest.raises(ModelError, match=r"spoiler-pos-norm.*pass effectors="):
-        _build_folder(cond, src, tmp_path / "a")
-    cond = _condition("global5000", 20000, 0.6, None, 0.0, None,
-                      ["elevator", "aileron", "rudder"], False, None)
-    _, effs = _build_folder(cond, src, tmp_path / "b")
-    assert {"elevator", "aileron", "rudder"} <= {e.name for e in effs}
-    cond = _condition("global5000", 20000, 0.6, None, 0.0, None, ["elevator", "spoiler"],
-                      False, None)
-    with pytest.raises(ModelError, match="spoiler-pos-norm"):
-        _build_folder(cond, src, tmp_path / "c")
+    nothing writes its spoilers; its elevator, aileron, rudder and speedbrake are written. It
+    is built (as before this rule) with the spoilers held where JSBSim leaves them, and the
+    model's source says so; naming the spoilers in effectors=[...] is refused."""
+    ac = aeroftc.from_jsbsim("global5000", altitude_ft=20000, mach=0.6)
+    assert {"elevator", "aileron", "rudder", "speedbrake"} <= set(ac.surfaces)
+    assert "spoiler" not in ac.surfaces
+    assert "does not move" in ac.source and "fcs/spoiler-pos-norm" in ac.source
+    assert "Autopilot" in ac.source
+    assert {m.name for m in aeroftc.flight_modes(ac).modes} >= {"short period", "phugoid",
+                                                              "Dutch roll"}
+    with pytest.raises(ModelError, match=r"spoiler-pos-norm.*leave them out of effectors"):
+        aeroftc.from_jsbsim("global5000", altitude_ft=20000, mach=0.6,
+                            effectors=["elevator", "spoiler"])

@@ -501,8 +501,9 @@ def _rate_of(c: _Component) -> float | None:
 
 
 def _build_folder(cond: JSBSimCondition, src_root: Path,
-                  dest: Path) -> tuple[str, list[_Effector]]:
-    """Write the generated copy of the aircraft folder; return its aircraft path and effectors."""
+                  dest: Path) -> tuple[str, list[_Effector], list[str]]:
+    """Write the generated copy of the aircraft folder; return its aircraft path, the
+    effectors and the surface positions the aerodynamics reads that nothing writes."""
     import xml.etree.ElementTree as ET
 
     folder = src_root / cond.aircraft
@@ -552,17 +553,27 @@ def _build_folder(cond: JSBSimCondition, src_root: Path,
     # the surfaces would silently be missing from B (and frozen in the flight)
     orphans = [p for p in reads if p not in producer and _SURFACE_POSITION.search(p)
                and not _NOT_EFFECTORS.search(p)]
-    # (effectors=[...] not naming them is the caller's choice to fly without them: the
-    # global5000's spoilers are such orphans, its other surfaces are written)
-    if orphans and missing and (cond.effectors is None or any(
-            _effector_name(p, reads) in cond.effectors for p in orphans)):
-        raise ModelError(
-            f"JSBSim aircraft {cond.aircraft!r}: its aerodynamics reads {', '.join(orphans)}, "
-            f"which no flight-control component writes: the system file(s) "
-            f"{', '.join(missing)} it names are not in {folder} (nor in {folder / 'Systems'}); "
-            "JSBSim alone cannot move those surfaces. Add the files (e.g. from the aircraft's "
-            "FlightGear package), use another aircraft, or pass effectors=[...] (CLI: "
-            "--effectors) naming only the other effectors to fly without them")
+    # such an aircraft is refused when no surface would be left (the F4N: its B would hold
+    # throttles only) or when the caller names one (effectors=[...]); otherwise it is built
+    # with those surfaces held where JSBSim leaves them (the global5000's spoilers: its
+    # autopilot files are missing, its elevator, aileron and rudder are written), and the
+    # model's source says so
+    written = [p for p in reads if p in producer and _SURFACE_POSITION.search(p)
+               and not _NOT_EFFECTORS.search(p)]
+    unmoved: list[str] = []
+    if orphans and missing:
+        named = cond.effectors is not None and any(
+            _effector_name(p, reads) in cond.effectors for p in orphans)
+        if named or not written:
+            raise ModelError(
+                f"JSBSim aircraft {cond.aircraft!r}: its aerodynamics reads "
+                f"{', '.join(orphans)}, which no flight-control component writes: the system "
+                f"file(s) {', '.join(missing)} it names are not in {folder} (nor in "
+                f"{folder / 'Systems'}); JSBSim alone cannot move "
+                + ("those surfaces" if named else "any of its surfaces")
+                + ". Add the files (e.g. from the aircraft's FlightGear package) or use "
+                "another aircraft" + (", or leave them out of effectors=[...]" if named else ""))
+        unmoved = [f"{p} (system file(s) {', '.join(missing)} missing)" for p in orphans]
     # a position is an effector when the aerodynamics reads it, a component writes it and
     # it is not computed from another effector (elevator-pos-norm from elevator-pos-rad)
     # a switch between constant positions is a schedule, not a commanded surface (the F-16's
@@ -761,7 +772,7 @@ def _build_folder(cond: JSBSimCondition, src_root: Path,
     tree.write(out / f"{cond.aircraft}.xml", encoding="unicode", xml_declaration=True)
     for t, path in systems:
         t.write(path, encoding="unicode", xml_declaration=True)
-    return str(dest), effectors
+    return str(dest), effectors, unmoved
 
 
 # ---------------------------------------------------------------------------
@@ -778,6 +789,7 @@ class _Session:
     trim_state: np.ndarray        # (8,) V ft/s, alpha, theta, q, beta, phi, p, r (rad)
     trim_ic: dict[str, float] = field(default_factory=dict)
     created: list[str] = field(default_factory=list)   # FlightGear properties set to 0
+    unmoved: list[str] = field(default_factory=list)   # surfaces read that nothing writes
 
     # -- state read-out ------------------------------------------------------
     def state(self) -> np.ndarray:
@@ -832,10 +844,11 @@ class _Session:
 
 
 def _load(jsbsim: Any, root: Path, src: Path, cond: JSBSimCondition,
-          declare: Sequence[str]) -> tuple[Any, list[_Effector]]:
-    """Write the generated aircraft, load it; the FDM and the effectors (with throttles)."""
+          declare: Sequence[str]) -> tuple[Any, list[_Effector], list[str]]:
+    """Write the generated aircraft, load it; the FDM, the effectors (with throttles) and the
+    surface positions nothing writes (see :func:`_build_folder`)."""
     with tempfile.TemporaryDirectory(prefix="aeroftc-jsbsim-") as tmp:
-        ac_path, effectors = _build_folder(cond, src, Path(tmp))
+        ac_path, effectors, unmoved = _build_folder(cond, src, Path(tmp))
         with _quiet() as text:
             try:
                 fdm = jsbsim.FGFDMExec(str(root))
@@ -861,7 +874,7 @@ def _load(jsbsim: Any, root: Path, src: Path, cond: JSBSimCondition,
         if bad:
             raise ModelError(f"unknown effector(s) {', '.join(map(repr, bad))} of JSBSim "
                              f"aircraft {cond.aircraft!r}; known: {', '.join(known)}")
-    return fdm, effectors
+    return fdm, effectors, unmoved
 
 
 def _open(cond: JSBSimCondition) -> _Session:
@@ -874,7 +887,7 @@ def _open(cond: JSBSimCondition) -> _Session:
     # the model is loaded again (at most 12; recorded in the source)
     created: list[str] = []
     for _attempt in range(13):
-        fdm, effectors = _load(jsbsim, root, src, cond, created)
+        fdm, effectors, unmoved = _load(jsbsim, root, src, cond, created)
         with _quiet() as text:
             try:
                 fdm["ic/h-sl-ft"] = cond.altitude_ft
@@ -911,7 +924,8 @@ def _open(cond: JSBSimCondition) -> _Session:
         e.trim = float(fdm[e.prop])
     ses = _Session(fdm=fdm, cond=cond, effectors=effectors, version=str(jsbsim.__version__),
                    trim_state=x0, trim_ic={"psi": fdm["attitude/psi-rad"],
-                                           "h": fdm["position/h-sl-ft"]}, created=created)
+                                           "h": fdm["position/h-sl-ft"]}, created=created,
+                   unmoved=unmoved)
     bad = [e for e in effectors if e.engine is not None and not 0.0 <= e.trim <= 1.0]
     if bad:
         raise ModelError(f"JSBSim trimmed {cond.text()} with throttle {bad[0].trim:.3f} outside "
@@ -1133,6 +1147,9 @@ def _record(ses: _Session, A: np.ndarray, B: np.ndarray,
         "bare airframe"
     extra = f"FlightGear properties set to 0: {', '.join(ses.created)}; " if ses.created \
         else ""
+    if ses.unmoved:
+        extra += (f"surfaces JSBSim alone does not move, held where it leaves them: "
+                  f"{', '.join(ses.unmoved)}; ")
     if dead:
         extra += (f"throttles left out ({', '.join(sorted(dead))}): their engine model's "
                   "thrust does not respond without time passing; ")
