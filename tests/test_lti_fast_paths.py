@@ -236,3 +236,20 @@ def test_dtrevc_lookup_leaves_ctypes_pythonapi_prototypes_alone(
         wr, wi, vr, info = lti._quasi_triangular_eig(T)
         assert info == 0
         np.testing.assert_allclose(T @ vr, vr * wr[None, :], atol=1e-10)
+
+
+@pytest.mark.parametrize("seed", range(6))
+def test_dtrevc_basis_is_dgeevs(seed):
+    """The eigenvector basis from dtrevc is normalised as dgeev's (unit 2-norm, each complex
+    vector's largest entry real): entry by entry the same magnitudes and the same κ₁(V), so
+    the modal engine is accepted or refused exactly as with dgeev (it differed by 0.66–1.54×
+    before the rotation)."""
+    rng = np.random.default_rng(seed)
+    n = int(rng.integers(lti._TREVC_MIN, 120))
+    T, _ = scipy.linalg.schur(rng.normal(size=(n, n)), output="real")
+    wr, wi, vr, info = lti._quasi_triangular_eig(T)
+    wr2, wi2, _, vr2, info2 = scipy.linalg.lapack.dgeev(T, compute_vl=0)
+    assert info == 0 and info2 == 0
+    np.testing.assert_allclose(wr + 1j * wi, wr2 + 1j * wi2, rtol=0, atol=1e-12 * np.abs(T).max())
+    np.testing.assert_allclose(np.abs(vr), np.abs(vr2), rtol=0, atol=1e-13)
+    assert np.linalg.cond(vr, 1) == pytest.approx(np.linalg.cond(vr2, 1), rel=1e-10)

@@ -954,7 +954,8 @@ _TREVC_MIN = 40
 
 def _quasi_triangular_eig(T: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, int]:
     """Eigenvalues and right eigenvectors of a real quasi-triangular ``T`` in Schur canonical
-    form (2x2 blocks ``[[a, b], [c, a]]``, ``bc < 0``), as LAPACK ``dgeev`` returns them.
+    form (2x2 blocks ``[[a, b], [c, a]]``, ``bc < 0``), normalised as LAPACK ``dgeev``
+    normalises them (unit 2-norm; a complex vector's entry of largest modulus real).
 
     ``(wr, wi, vr, info)``: a complex pair ``a ± iβ`` (β > 0) at columns j, j+1 has the
     eigenvectors ``vr[:, j] ± i vr[:, j+1]``; each eigenvector has unit 2-norm.  By back
@@ -999,6 +1000,19 @@ def _quasi_triangular_eig(T: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.nda
         norm[j2], norm[j2 + 1] = pair, pair
     with np.errstate(divide="ignore", invalid="ignore"):
         vr /= norm[None, :]
+    if j2.size:
+        # and, as dgeev, each complex vector turned so that its entry of largest modulus is
+        # real (the basis, hence the conditioning κ₁ the engine choice reads, is dgeev's)
+        x, y = vr[:, j2].copy(), vr[:, j2 + 1].copy()
+        k = np.argmax(x * x + y * y, axis=0)
+        cols = np.arange(j2.size)
+        f, g = x[k, cols], y[k, cols]
+        r = np.hypot(f, g)
+        cs, sn = np.where(r > 0, f / np.where(r > 0, r, 1.0), 1.0), \
+            np.where(r > 0, g / np.where(r > 0, r, 1.0), 0.0)
+        vr[:, j2] = cs * x + sn * y
+        vr[:, j2 + 1] = cs * y - sn * x
+        vr[k, j2 + 1] = 0.0
     return wr, wi, np.ascontiguousarray(vr), 0
 
 
