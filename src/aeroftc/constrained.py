@@ -200,7 +200,8 @@ def _limit_rows(live_idx: np.ndarray, n: int, env: tuple[np.ndarray, np.ndarray]
 
 def _polish(H: np.ndarray, env: tuple[np.ndarray, np.ndarray],
             lims: tuple[np.ndarray, np.ndarray]) -> np.ndarray:
-    """Move a solver's answer exactly inside the limits (a solver-tolerance repair).
+    """Move a solver's answer inside the limits (a solver-tolerance repair; to rounding: a
+    row can end one ulp past its limit, well inside the 1e-9 deg and ``rtol`` of the checks).
 
     Row by row (all rows at once: they are independent): on a side whose limit is 0
     (spoilers 0..55) the entries that push past it are zeroed; on a side with a non-zero
