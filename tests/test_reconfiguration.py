@@ -258,6 +258,21 @@ def test_worst_case_is_attained_at_a_vertex(n_out, n_in, data) -> None:
     inner = lo + (hi - lo) * rng.random((200, n_in))
     assert np.all(inner @ H.T <= wc.max_deg + 1e-9)
     assert np.all(inner @ H.T >= wc.min_deg - 1e-9)
-    inside = bool(np.all(vals.max(axis=0) <= lhi + 1e-6) and np.all(vals.min(axis=0) >= llo - 1e-6))
-    assert wc.within_limits == inside or np.any(np.abs(np.r_[vals.max(0) - lhi,
-                                                             vals.min(0) - llo]) < 1e-6)
+    # the documented tolerance: rtol (1e-9) of the travel, or 1e-9 deg at a limit of 0, plus
+    # 1e-9 deg (a looser 1e-6 here once disagreed with the code at a lower limit of 0)
+    top = lhi + 1e-9 * np.where(lhi != 0, np.abs(lhi), 1.0) + 1e-9
+    bottom = llo - (1e-9 * np.where(llo != 0, np.abs(llo), 1.0) + 1e-9)
+    vmax, vmin = vals.max(axis=0), vals.min(axis=0)
+    inside = bool(np.all(vmax <= top) and np.all(vmin >= bottom))
+    near = bool(np.any(np.abs(np.r_[vmax - top, vmin - bottom]) < 1e-11))  # vertex rounding
+    assert wc.within_limits == inside or near
+
+
+def test_a_limit_of_zero_allows_1e9_deg_not_more():
+    """A surface with a lower limit of 0 (a spoiler) asked for −1e-6 deg is outside; −1e-10
+    deg is inside (1e-9 deg of tolerance at a limit of 0). Hypothesis found the first case
+    where the vertex test above used a looser 1e-6 of its own."""
+    for h, ok in ((1e-6, False), (1e-10, True)):
+        wc = worst_case_deflection(np.array([[h]]), (np.array([-1.0]), np.array([0.0])),
+                                   (np.array([0.0]), np.array([1.0])))
+        assert wc.min_deg[0] == pytest.approx(-h) and wc.within_limits is ok
