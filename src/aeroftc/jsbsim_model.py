@@ -405,18 +405,27 @@ def _passed_range(c: _Component,
     clip = None if up is None else up.el.find("clipto")
     if up is None or clip is None:
         return None
-    lo, hi = _num(clip.find("min"), -1.0), _num(clip.find("max"), 1.0)
+    lo, hi = _clip_range(clip)
     return (lo, hi) if sign > 0 else (-hi, -lo)
+
+
+def _clip_range(clip: ET.Element) -> tuple[float, float]:
+    """The bounds of a ``<clipto>`` (±1 where one is missing or not a number)."""
+    return _num(clip.find("min"), -1.0), _num(clip.find("max"), 1.0)
+
+
+def _switch_values(el: ET.Element) -> list[str | None]:
+    """What a ``<switch>`` can output: the ``value`` of its default and of each test (a
+    number or a property name; None where the attribute is missing)."""
+    return [sub.attrib.get("value") for sub in [el.find("default"), *el.findall("test")]
+            if sub is not None]
 
 
 def _switch_constants(el: ET.Element) -> list[float] | None:
     """The positions a ``<switch>`` can output, when every one is a number (its default and
     the ``value`` of each test); None when one is a property (the switch passes a command)."""
     vals = []
-    for sub in [el.find("default"), *el.findall("test")]:
-        if sub is None:
-            continue
-        v = sub.attrib.get("value")
+    for v in _switch_values(el):
         try:
             vals.append(float(v))  # type: ignore[arg-type]  # None raises TypeError: caught
         except (TypeError, ValueError):
@@ -551,15 +560,15 @@ def _build_folder(cond: JSBSimCondition, src_root: Path,
     # surface positions the aerodynamics reads that nothing writes: when the aircraft names
     # system files it does not have (the F4N's FCS-pitch, FCS-roll, … come with FlightGear),
     # the surfaces would silently be missing from B (and frozen in the flight)
-    orphans = [p for p in reads if p not in producer and _SURFACE_POSITION.search(p)
-               and not _NOT_EFFECTORS.search(p)]
+    surface_reads = [p for p in reads if _SURFACE_POSITION.search(p)
+                     and not _NOT_EFFECTORS.search(p)]
+    orphans = [p for p in surface_reads if p not in producer]
     # such an aircraft is refused when no surface would be left (the F4N: its B would hold
     # throttles only) or when the caller names one (effectors=[...]); otherwise it is built
     # with those surfaces held where JSBSim leaves them (the global5000's spoilers: its
     # autopilot files are missing, its elevator, aileron and rudder are written), and the
     # model's source says so
-    written = [p for p in reads if p in producer and _SURFACE_POSITION.search(p)
-               and not _NOT_EFFECTORS.search(p)]
+    written = [p for p in surface_reads if p in producer]
     unmoved: list[str] = []
     if orphans and missing:
         named = cond.effectors is not None and any(
@@ -612,7 +621,7 @@ def _build_folder(cond: JSBSimCondition, src_root: Path,
         else:
             clip = c.el.find("clipto")
             if clip is not None:
-                lo, hi = _num(clip.find("min"), -1.0), _num(clip.find("max"), 1.0)
+                lo, hi = _clip_range(clip)
             elif c.tag == "kinematic":
                 pos = [_num(s.find("position"), 0.0) for s in c.el.iter("setting")]
                 lo, hi = min(pos), max(pos)
@@ -695,12 +704,12 @@ def _build_folder(cond: JSBSimCondition, src_root: Path,
 
         # a switch in an effector chain that can pass a pure command (a fly-by-wire override,
         # the f16's pitch-scheduler-switch and roll-rate-command-switch) is set to pass it
+        chain = chain_of()
         for c in comps:
-            if c.tag != "switch" or not set(c.outputs) & chain_of():
+            if c.tag != "switch" or not set(c.outputs) & chain:
                 continue
-            opts = [el.attrib.get("value", "") for el in
-                    [c.el.find("default"), *c.el.findall("test")] if el is not None]
-            direct = [v.strip() for v in opts if v.strip() and pure(v.strip())]
+            direct = [v.strip() for v in _switch_values(c.el) if v and v.strip()
+                      and pure(v.strip())]
             if direct:
                 for t_el in c.el.findall("test"):
                     c.el.remove(t_el)
@@ -709,7 +718,7 @@ def _build_folder(cond: JSBSimCondition, src_root: Path,
                     d_el = ET.SubElement(c.el, "default")
                 d_el.attrib["value"] = direct[0]
                 c.inputs = [direct[0]]
-        chain = chain_of()
+                chain = chain_of()      # the chain now runs through the command passed
         # a second writer of a chain property outside the chain (the f16's yaw PID also writes
         # fcs/rudder-pos-norm, which its rudder kinematic writes: the feedback leaks into the
         # rudder on frames where the kinematic does not rewrite it) writes elsewhere instead
