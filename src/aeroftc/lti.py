@@ -547,30 +547,35 @@ _FORM_CACHE: dict[tuple[str, int], tuple[tuple[object, ...], tuple[Any, ...]]] =
 def _cached_form(kind: str, ss: StateSpaceData,
                  compute: Callable[[StateSpaceData], tuple[Any, ...]]
                  ) -> tuple[Any, ...]:
-    """``compute(ss)`` once per (immutable) system.
+    """``compute(ss)`` once per (immutable) system (see :func:`_cache_lookup`)."""
+    hit = _cache_lookup(kind, ss)
+    if hit is not None:
+        return hit
+    res = compute(ss)
+    if len(_FORM_CACHE) > 128:
+        _FORM_CACHE.clear()
+    _FORM_CACHE[(kind, id(ss))] = ((ss.A, ss.B, ss.C), res)
+    return res
+
+
+def _cache_lookup(kind: str, ss: StateSpaceData) -> tuple[Any, ...] | None:
+    """The cached ``kind`` form of this very system, or None.
 
     Keyed by ``id(ss)``; a hit also needs the very same A, B and C arrays (held by
     the cache, so their ids cannot be reused), so a new system at a recycled
     address is never served another system's factorisation.
     """
-    key = (kind, id(ss))
-    hit = _FORM_CACHE.get(key)
+    hit = _FORM_CACHE.get((kind, id(ss)))
     if hit is not None and all(a is b for a, b in zip(hit[0], (ss.A, ss.B, ss.C), strict=True)):
         return hit[1]
-    res = compute(ss)
-    if len(_FORM_CACHE) > 128:
-        _FORM_CACHE.clear()
-    _FORM_CACHE[key] = ((ss.A, ss.B, ss.C), res)
-    return res
+    return None
 
 
 def _cache_has(kind: str, ss: StateSpaceData) -> bool:
     """Whether :func:`_cached_form` holds ``kind`` for this very system (an entry left by
     another system at a recycled address does not count: the engine choice must not depend
     on what ran before in the process)."""
-    hit = _FORM_CACHE.get((kind, id(ss)))
-    return hit is not None and all(a is b for a, b in zip(hit[0], (ss.A, ss.B, ss.C),
-                                                          strict=True))
+    return _cache_lookup(kind, ss) is not None
 
 
 def _balance(A: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
