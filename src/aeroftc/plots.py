@@ -220,6 +220,24 @@ def _default_panels(results: Sequence[SimulationResult], states: Sequence[str] |
     return states, surfaces
 
 
+def _panel_grid(states: Sequence[str], surfaces: Sequence[str], row_height: float,
+                pad: float) -> tuple[Figure, Any, list[tuple[int, int, str, Axes]]]:
+    """The two-column figure of the simulation plots: states on the left, surfaces on the
+    right, one panel per name, the axes a shorter column does not use hidden; returns the
+    figure, its axes grid and ``(row, column, name, ax)`` of every panel, row by row."""
+    rows = max(len(states), len(surfaces))
+    fig, axes = new_figure(nrows=rows, ncols=2, figsize=(10.0, row_height * rows + pad),
+                           sharex=True, squeeze=False)
+    panels = []
+    for i in range(rows):
+        for j, names in enumerate((states, surfaces)):
+            if i >= len(names):
+                axes[i][j].set_visible(False)
+            else:
+                panels.append((i, j, names[i], axes[i][j]))
+    return fig, axes, panels
+
+
 def plot_simulation(result: SimulationResult, *, states: Sequence[str] | None = None,
                     surfaces: Sequence[str] | None = None) -> Figure:
     """States and surface deflections against time, the limit bands shaded.
@@ -230,31 +248,22 @@ def plot_simulation(result: SimulationResult, *, states: Sequence[str] | None = 
     (default: the surfaces that were asked to move).
     """
     states, surfaces = _default_panels([result], states, surfaces)
-    rows = max(len(states), len(surfaces))
-    fig, axes = new_figure(nrows=rows, ncols=2, figsize=(10.0, 1.9 * rows + 0.8),
-                           sharex=True, squeeze=False)
+    fig, axes, panels = _panel_grid(states, surfaces, 1.9, 0.8)
     t = result.time
-    for i in range(rows):
-        for j in range(2):
-            ax = axes[i][j]
-            names = states if j == 0 else surfaces
-            if i >= len(names):
-                ax.set_visible(False)
-                continue
-            name = names[i]
-            if j == 0:
-                ax.plot(t, result.state(name), color="C0", lw=1.2)
-                ax.set_ylabel(_state_label(name), fontsize=8)
-            else:
-                use = result.use(name)
-                ax.plot(t, result.demand(name), color="C1", ls="--", lw=1.0, label="demand")
-                ax.plot(t, result.deflection(name), color="C0", lw=1.2, label="actual")
-                _shade_limits(ax, use.lower_deg, use.upper_deg)
-                ax.set_ylabel(f"{name} (deg)", fontsize=8)
-                if i == 0:
-                    ax.legend(fontsize=7, loc="best")
-            ax.grid(True, alpha=0.3)
-            ax.tick_params(labelsize=7)
+    for i, j, name, ax in panels:
+        if j == 0:
+            ax.plot(t, result.state(name), color="C0", lw=1.2)
+            ax.set_ylabel(_state_label(name), fontsize=8)
+        else:
+            use = result.use(name)
+            ax.plot(t, result.demand(name), color="C1", ls="--", lw=1.0, label="demand")
+            ax.plot(t, result.deflection(name), color="C0", lw=1.2, label="actual")
+            _shade_limits(ax, use.lower_deg, use.upper_deg)
+            ax.set_ylabel(f"{name} (deg)", fontsize=8)
+            if i == 0:
+                ax.legend(fontsize=7, loc="best")
+        ax.grid(True, alpha=0.3)
+        ax.tick_params(labelsize=7)
     _label_time_axes(axes, [len(states), len(surfaces)])
     fig.suptitle(f"{result.model}: {result.label}", fontsize=10)
     return fig
@@ -274,34 +283,25 @@ def plot_simulation_comparison(
     """
     if not results:
         raise ValueError("plot_simulation_comparison needs at least one result")
-    rows = max(len(states), len(surfaces))
-    fig, axes = new_figure(nrows=rows, ncols=2, figsize=(10.0, 2.1 * rows + 0.9),
-                           sharex=True, squeeze=False)
+    fig, axes, panels = _panel_grid(states, surfaces, 2.1, 0.9)
     styles = ["-", "-", "-", "-."]
-    for i in range(rows):
-        for j in range(2):
-            ax = axes[i][j]
-            names = states if j == 0 else surfaces
-            if i >= len(names):
-                ax.set_visible(False)
-                continue
-            name = names[i]
-            for k, r in enumerate(results):
-                color = f"C{k}"
-                if j == 0:
-                    ax.plot(r.time, r.state(name), color=color, lw=1.3,
-                            ls=styles[k % len(styles)], label=r.label)
-                else:
-                    ax.plot(r.time, r.deflection(name), color=color, lw=1.3, label=r.label)
-                    ax.plot(r.time, r.demand(name), color=color, lw=0.9, ls="--")
+    for _, j, name, ax in panels:
+        for k, r in enumerate(results):
+            color = f"C{k}"
             if j == 0:
-                ax.set_ylabel(_state_label(name), fontsize=8)
+                ax.plot(r.time, r.state(name), color=color, lw=1.3,
+                        ls=styles[k % len(styles)], label=r.label)
             else:
-                use = results[0].use(name)
-                _shade_limits(ax, use.lower_deg, use.upper_deg)
-                ax.set_ylabel(f"{name} (deg)", fontsize=8)
-            ax.grid(True, alpha=0.3)
-            ax.tick_params(labelsize=7)
+                ax.plot(r.time, r.deflection(name), color=color, lw=1.3, label=r.label)
+                ax.plot(r.time, r.demand(name), color=color, lw=0.9, ls="--")
+        if j == 0:
+            ax.set_ylabel(_state_label(name), fontsize=8)
+        else:
+            use = results[0].use(name)
+            _shade_limits(ax, use.lower_deg, use.upper_deg)
+            ax.set_ylabel(f"{name} (deg)", fontsize=8)
+        ax.grid(True, alpha=0.3)
+        ax.tick_params(labelsize=7)
     axes[0][0].legend(fontsize=7, loc="best")
     _label_time_axes(axes, [len(states), len(surfaces)])
     head = title or f"{results[0].model}: " + " / ".join(r.label for r in results)
@@ -333,35 +333,26 @@ def plot_simulation_batch(batch: SimulationBatch, *, states: Sequence[str] | Non
     states, surfaces = _default_panels(results, states, surfaces)
     cols = [[np.stack([r.state(n) for r in results]) for n in states],
             [np.stack([r.deflection(n) for r in results]) for n in surfaces]]   # (runs, N)
-    rows = max(len(states), len(surfaces))
-    fig, axes = new_figure(nrows=rows, ncols=2, figsize=(10.0, 1.9 * rows + 0.9),
-                           sharex=True, squeeze=False)
+    fig, axes, panels = _panel_grid(states, surfaces, 1.9, 0.9)
     each = len(results) <= lines
-    for i in range(rows):
-        for j in range(2):
-            ax = axes[i][j]
-            names = states if j == 0 else surfaces
-            if i >= len(names):
-                ax.set_visible(False)
-                continue
-            name = names[i]
-            Y = cols[j][i]
-            ax.fill_between(t, Y.min(axis=0), Y.max(axis=0), color="C0", alpha=0.2, lw=0,
-                            label=f"envelope of {len(results)} runs")
-            if each:
-                for k, r in enumerate(results):
-                    ax.plot(t, Y[k], color=f"C{k + 1}", lw=1.0, label=r.label)
-            else:
-                ax.plot(t, Y.min(axis=0), color="C0", lw=0.8)
-                ax.plot(t, Y.max(axis=0), color="C0", lw=0.8)
-            if j == 0:
-                ax.set_ylabel(_state_label(name), fontsize=8)
-            else:
-                uses = [r.use(name) for r in results]
-                _shade_limits(ax, min(u.lower_deg for u in uses), max(u.upper_deg for u in uses))
-                ax.set_ylabel(f"{name} (deg)", fontsize=8)
-            ax.grid(True, alpha=0.3)
-            ax.tick_params(labelsize=7)
+    for i, j, name, ax in panels:
+        Y = cols[j][i]
+        ax.fill_between(t, Y.min(axis=0), Y.max(axis=0), color="C0", alpha=0.2, lw=0,
+                        label=f"envelope of {len(results)} runs")
+        if each:
+            for k, r in enumerate(results):
+                ax.plot(t, Y[k], color=f"C{k + 1}", lw=1.0, label=r.label)
+        else:
+            ax.plot(t, Y.min(axis=0), color="C0", lw=0.8)
+            ax.plot(t, Y.max(axis=0), color="C0", lw=0.8)
+        if j == 0:
+            ax.set_ylabel(_state_label(name), fontsize=8)
+        else:
+            uses = [r.use(name) for r in results]
+            _shade_limits(ax, min(u.lower_deg for u in uses), max(u.upper_deg for u in uses))
+            ax.set_ylabel(f"{name} (deg)", fontsize=8)
+        ax.grid(True, alpha=0.3)
+        ax.tick_params(labelsize=7)
     axes[0][0].legend(fontsize=7, loc="best")
     _label_time_axes(axes, [len(states), len(surfaces)])
     fig.suptitle(f"{results[0].model}: {len(results)} runs — band = min … max over the runs; "
