@@ -31,7 +31,7 @@ ORDER: tuple[str, ...] = (
     "commands", "simulation", "nonlinear",
     "lti", "loop", "stability", "margins", "regions",
     "closed_loop", "coverage", "envelope",
-    "plots", "report", "cli",
+    "_log_labels", "plots", "report", "cli",
 )
 #: Free to import anything: the package's face and its ``python -m`` entry point.
 FREE = ("__init__", "__main__")

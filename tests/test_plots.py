@@ -6,6 +6,7 @@ import numpy as np
 
 import aeroftc
 from aeroftc import plots
+from aeroftc._log_labels import log_label_text
 
 
 def test_power_error_chart() -> None:
@@ -19,3 +20,65 @@ def test_power_error_chart() -> None:
     assert any(abs(line.get_ydata()[0] - rec.mu_max) < 1e-12 for line in ax.get_lines()
                if len(line.get_ydata()) == 2)
     fig.canvas.draw()                       # renders without error on the Agg canvas
+
+
+_FROM_SUPERSCRIPT = str.maketrans("⁰¹²³⁴⁵⁶⁷⁸⁹⁻", "0123456789-")
+
+
+def _label_value(text: str) -> float:
+    """The number a plain-text log label (``−2×10⁻³``) says, read back independently."""
+    text = text.replace("\u2212", "-")
+    sign = -1.0 if text.startswith("-") else 1.0
+    text = text.lstrip("-")
+    coeff, _, power = text.rpartition("×")
+    digits = power.rstrip("⁰¹²³⁴⁵⁶⁷⁸⁹⁻")
+    exp = power[len(digits):].translate(_FROM_SUPERSCRIPT)
+    value = float(digits) if not exp else float(digits) ** int(exp)
+    return sign * (float(coeff) if coeff else 1.0) * value
+
+
+def test_log_labels_as_text_say_matplotlibs_numbers() -> None:
+    """Every label matplotlib's log formatters give (decades, minor 2…9×10ᵏ, symlog's
+    negative and zero) becomes plain text that reads back as the tick's value."""
+    from matplotlib.figure import Figure
+    from matplotlib.ticker import LogFormatterSciNotation
+
+    ax = Figure().add_subplot()
+    ax.set_xscale("symlog", linthresh=1.0)
+    ax.set_xlim(-1e30, 1e30)
+    fmt = LogFormatterSciNotation(labelOnlyBase=False)
+    fmt.set_axis(ax.xaxis)
+    seen = 0
+    for k in range(-25, 26):
+        for c in (1, 2, 3, 5, 9):
+            for x in (c * 10.0 ** k, -c * 10.0 ** k):
+                label = fmt(x)
+                text = log_label_text(label)
+                if not label.startswith("$") or "^" not in label:
+                    continue
+                assert "$" not in text and "\\" not in text, (label, text)
+                assert np.isclose(_label_value(text), x, rtol=1e-12), (label, text, x)
+                seen += 1
+    assert seen > 400
+    assert log_label_text(fmt(0.0)) == "0"
+    assert log_label_text("$\\mathdefault{10^{0.50}}$") == "$\\mathdefault{10^{0.50}}$"
+    assert log_label_text("plain") == "plain"
+
+
+def test_figures_draw_log_labels_without_mathtext() -> None:
+    """The log axes of a figure function are labelled in plain text after drawing (the
+    formatter matplotlib sets would give ``$\\mathdefault{10^{k}}$``), same tick places."""
+    from matplotlib.ticker import LogFormatterSciNotation
+
+    rec = aeroftc.reconfigure(aeroftc.airliner(), "stabilizer")
+    fig = plots.plot_power_error(rec)
+    fig.canvas.draw()
+    ax = fig.axes[0]
+    labels = [t.get_text() for t in ax.get_xticklabels() + ax.get_yticklabels() if t.get_text()]
+    assert labels and not any("$" in t for t in labels)
+    assert any("10" in t and t[-1] in "⁰¹²³⁴⁵⁶⁷⁸⁹" for t in labels)
+    plain = LogFormatterSciNotation()
+    plain.set_axis(ax.xaxis)
+    ticks = ax.get_xticks()
+    ours = [t.get_text() for t in ax.get_xticklabels()]
+    assert [log_label_text(plain(x)) for x in ticks] == ours

@@ -7,8 +7,9 @@ API (no pyplot global state), so they are safe in scripts and servers.
 
 from __future__ import annotations
 
-from collections.abc import Sequence
-from typing import TYPE_CHECKING, Any, cast
+import functools
+from collections.abc import Callable, Sequence
+from typing import TYPE_CHECKING, Any, ParamSpec, cast
 
 import numpy as np
 
@@ -43,6 +44,26 @@ __all__ = ["plot_power_error", "plot_coverage",
            "plot_loop_margins", "plot_return_difference", "plot_characteristic_loci"]
 
 
+_P = ParamSpec("_P")
+
+def _text_log_labels(fig: Figure) -> Figure:
+    """Give every log (and symlog) axis of ``fig`` plain-text tick labels (see
+    :mod:`aeroftc._log_labels`); other axes and formatters are left alone."""
+    from ._log_labels import text_log_labels
+
+    return text_log_labels(fig)
+
+
+def _figure(fn: Callable[_P, Figure]) -> Callable[_P, Figure]:
+    """A public figure function: its figure's log-axis labels as plain text."""
+
+    @functools.wraps(fn)
+    def wrapper(*args: _P.args, **kwargs: _P.kwargs) -> Figure:
+        return _text_log_labels(fn(*args, **kwargs))
+
+    return wrapper
+
+
 def new_figure(*, nrows: int = 1, ncols: int = 1, figsize: tuple[float, float] = (6.4, 4.4),
                **kw: Any) -> tuple[Figure, Any]:
     """A matplotlib Figure (Agg canvas, not registered with pyplot) and its axes."""
@@ -58,6 +79,7 @@ def _figure_of(ax: Axes) -> Figure:
     return cast("Figure", ax.figure)
 
 
+@_figure
 def plot_power_error(rec: Reconfiguration, *, ax: Axes | None = None) -> Figure:
     """Paper 1's Fig. 1: power ``μ(ξ)`` against error ``ε(ξ)`` of every law.
 
@@ -99,6 +121,7 @@ def plot_power_error(rec: Reconfiguration, *, ax: Axes | None = None) -> Figure:
     return fig
 
 
+@_figure
 def plot_coverage(cov: Coverage, *, value: str = "worst_ratio", ax: Axes | None = None) -> Figure:
     """Failure-coverage heat map: single failures on the diagonal, pairs off it.
 
@@ -238,6 +261,7 @@ def _panel_grid(states: Sequence[str], surfaces: Sequence[str], row_height: floa
     return fig, axes, panels
 
 
+@_figure
 def plot_simulation(result: SimulationResult, *, states: Sequence[str] | None = None,
                     surfaces: Sequence[str] | None = None) -> Figure:
     """States and surface deflections against time, the limit bands shaded.
@@ -269,6 +293,7 @@ def plot_simulation(result: SimulationResult, *, states: Sequence[str] | None = 
     return fig
 
 
+@_figure
 def plot_simulation_comparison(
     results: Sequence[SimulationResult], *,
     states: Sequence[str] = ("alpha", "theta", "omega_z"),
@@ -310,6 +335,7 @@ def plot_simulation_comparison(
     return fig
 
 
+@_figure
 def plot_simulation_batch(batch: SimulationBatch, *, states: Sequence[str] | None = None,
                           surfaces: Sequence[str] | None = None, lines: int = 8) -> Figure:
     """The envelope of a batch's runs: states and surface deflections against time.
@@ -360,6 +386,7 @@ def plot_simulation_batch(batch: SimulationBatch, *, states: Sequence[str] | Non
     return fig
 
 
+@_figure
 def plot_front(front: ParetoFront, rec: Reconfiguration | None = None, *,
                laws: Sequence[tuple[str, _PowerError]] = (), ax: Axes | None = None) -> Figure:
     """The continuous power–error front with paper 1's discrete steps on it.
@@ -412,6 +439,7 @@ _METHOD_STYLE = {
 }
 
 
+@_figure
 def plot_stability_region(region: StabilityRegion, *, ax: Axes | None = None, methods: bool = True,
                           nominal: tuple[float, float] | None = (1.0, 1.0)) -> Figure:
     """Paper 2's Fig. 3: the stability domain in the plane of two channel gains.
@@ -479,6 +507,7 @@ def plot_stability_region(region: StabilityRegion, *, ax: Axes | None = None, me
     return fig
 
 
+@_figure
 def plot_disk_margins(dm: DiskMargins, *, ax: Axes | None = None, alpha_max: float = 3.0) -> Figure:
     """Disk margin against frequency: each loop alone and all loops at once.
 
@@ -511,6 +540,7 @@ def plot_disk_margins(dm: DiskMargins, *, ax: Axes | None = None, alpha_max: flo
     return fig
 
 
+@_figure
 def plot_reconfigured(study: ReconfiguredStudy, *, ax: Axes | None = None) -> Figure:
     """Disk margins of each closed loop of an :class:`aeroftc.ReconfiguredStudy`.
 
@@ -556,6 +586,7 @@ def plot_reconfigured(study: ReconfiguredStudy, *, ax: Axes | None = None) -> Fi
     return fig
 
 
+@_figure
 def plot_loop_margins(margins: LoopMargins) -> Figure:
     """Bode plot of each loop broken at its plant input, the others closed, with margins.
 
@@ -605,6 +636,7 @@ def plot_loop_margins(margins: LoopMargins) -> Figure:
     return fig
 
 
+@_figure
 def plot_return_difference(rd: ReturnDifference, *, ax: Axes | None = None) -> Figure:
     """Nyquist plot of ``det(I + L(jω))`` (paper 2: ``det(E − W^u)``, eqs. 3–4).
 
@@ -635,6 +667,7 @@ def plot_return_difference(rd: ReturnDifference, *, ax: Axes | None = None) -> F
     return fig
 
 
+@_figure
 def plot_characteristic_loci(cl: CharacteristicLoci, *, ax: Axes | None = None,
                              radius: float = 3.0) -> Figure:
     """Characteristic loci ``λ_i(L(jω))`` (paper 2, eq. 13), tracked, with −1 marked.
@@ -671,6 +704,7 @@ def plot_characteristic_loci(cl: CharacteristicLoci, *, ax: Axes | None = None,
 __all__ += ["plot_margin_dependence"]
 
 
+@_figure
 def plot_margin_dependence(*results: MarginDependence) -> Figure:
     """Margins of one loop against the other loop's gain (paper 2's conclusion).
 
@@ -743,6 +777,7 @@ def _sweep(ds: object, fn: str) -> None:
                          "pass what aeroftc.sweep or open_sweep returns")
 
 
+@_figure
 def plot_envelope(ds: Dataset, failure: str, *, panels: Sequence[str] | None = None) -> Figure:
     """Envelope maps of one failure set in the altitude–speed plane (a sweep Dataset).
 
@@ -795,6 +830,7 @@ def plot_envelope(ds: Dataset, failure: str, *, panels: Sequence[str] | None = N
     return fig
 
 
+@_figure
 def plot_worst_failures(ds: Dataset, *, top: int = 12, ax: Axes | None = None) -> Figure:
     """The failure sets with the smallest share of trimmed conditions inside the limits.
 

@@ -186,21 +186,22 @@ class Report:
 
     def to_dict(self) -> dict[str, Any]:
         """Every number of the report (``report.json``); non-finite floats become null."""
-        return _jsonable({
+        return {
             "title": self.title, "model": self.model, "failed": self.failed,
             "builtin": self.builtin, "loop": self.loop, "created_utc": self.created_utc,
-            "aeroftc_version": self.version, "seconds": self.seconds,
+            "aeroftc_version": self.version, "seconds": _jsonable(self.seconds),
             "sections": {s.id: {
                 "title": s.title, "summary": s.summary, "skipped": s.skipped,
-                "seconds": s.seconds, "data": s.data, "paper": s.paper,
-                "notes": list(s.notes),
-                "tables": {t.name: {"caption": t.caption, "show": t.show,
-                                    "columns": list(t.columns),
+                "seconds": _jsonable(s.seconds), "data": _jsonable(s.data),
+                "paper": _jsonable(s.paper), "notes": [str(n) for n in s.notes],
+                # the cells are JSON-ready already (one pass, not two: tens of thousands)
+                "tables": {t.name: {"caption": t.caption, "show": _jsonable(t.show),
+                                    "columns": [str(c) for c in t.columns],
                                     "rows": [[_table_cell(v) for v in r] for r in t.rows]}
                            for t in s.tables},
                 "figures": [f"figures/{s.id}_{f.name}.png" for f in s.figures],
             } for s in self.sections},
-        })
+        }
 
 
 @dataclass(frozen=True)
@@ -242,9 +243,15 @@ def _jsonable(obj: Any) -> Any:
     raise TypeError(f"cannot write {type(obj).__name__} to the report JSON")
 
 
-def _table_cell(x: Cell) -> Cell:
-    """A table cell for JSON: infinite floats as the strings ``"inf"``/``"-inf"`` (as in the
-    CSV), nan as None."""
-    if isinstance(x, float | np.floating) and not math.isfinite(x):
-        return None if math.isnan(x) else ("inf" if x > 0 else "-inf")
-    return x
+def _table_cell(x: Cell) -> Any:
+    """A table cell as plain JSON: infinite floats as the strings ``"inf"``/``"-inf"`` (as
+    in the CSV), nan as None, numpy scalars as Python numbers."""
+    t = type(x)
+    if t is str or t is int or t is bool or x is None:   # the common cells: no conversion
+        return x
+    if isinstance(x, float | np.floating):
+        f = float(x)
+        if math.isfinite(f):
+            return f
+        return None if math.isnan(f) else ("inf" if f > 0 else "-inf")
+    return _jsonable(x)

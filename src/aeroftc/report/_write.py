@@ -6,7 +6,7 @@ import json
 import os
 import shutil
 from pathlib import Path
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -23,6 +23,22 @@ MARKER = ".aeroftc-report"
 
 # Writing
 # --------------------------------------------------------------------------------------------
+
+
+def _json_text(obj: Any, indent: str = "") -> str:
+    """``obj`` (plain JSON data) as JSON text: every object's members one per line,
+    indented one space a level; a list on one line (numbers, table rows, curves).
+
+    The same values as ``json.dumps(obj, indent=1)`` (``json.loads`` gives back ``obj``),
+    but lists are encoded by the json module's C encoder, which ``indent`` turns off: the
+    report's 10⁵ numbers are written several times faster and the file is half as long.
+    Non-finite floats are refused (strict JSON), as with ``allow_nan=False``.
+    """
+    if isinstance(obj, dict) and obj:
+        inner = indent + " "
+        items = [f"{inner}{json.dumps(str(k))}: {_json_text(v, inner)}" for k, v in obj.items()]
+        return "{\n" + ",\n".join(items) + "\n" + indent + "}"
+    return json.dumps(obj, allow_nan=False)
 
 
 def check_output_dir(out: str | os.PathLike[str], overwrite: bool = False) -> bool:
@@ -123,7 +139,7 @@ def write_report(report: Report, out: str | os.PathLike[str], *, overwrite: bool
                 (stage / "data" / name).write_text(_csv_text(t), encoding="utf-8")
                 csv_paths.append(out / "data" / name)
         (stage / "report.json").write_text(
-            json.dumps(report.to_dict(), indent=1, allow_nan=False) + "\n", encoding="utf-8")
+            _json_text(report.to_dict()) + "\n", encoding="utf-8")
         (stage / "index.html").write_text(render_html(report, pngs, svg=svg), encoding="utf-8")
         (stage / MARKER).write_text("written by aeroftc demo\n", encoding="utf-8")
         replace_directory(stage, out)
