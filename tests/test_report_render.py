@@ -16,6 +16,8 @@ from typing import Any
 
 import numpy as np
 import pytest
+from hypothesis import given
+from hypothesis import strategies as st
 
 from aeroftc import report as report_mod
 from aeroftc.plots import new_figure
@@ -131,3 +133,37 @@ def test_a_frozen_layout_saves_the_svg_of_matplotlibs_placeholder_once() -> None
     assert ours.get_layout_engine() is None
     assert svg(ours) == svg(theirs)
     assert report_mod._figure_bytes(ours, "png") == _plain(theirs)  # the layout is kept
+
+
+_JSON = st.recursive(
+    st.none() | st.booleans() | st.integers() | st.floats(allow_nan=False, allow_infinity=False)
+    | st.text(max_size=8),
+    lambda inner: st.lists(inner, max_size=5) | st.dictionaries(st.text(max_size=6), inner,
+                                                                 max_size=5),
+    max_leaves=40)
+
+
+@given(_JSON)
+def test_report_json_text_reads_back_as_its_data(obj: Any) -> None:
+    """report.json's writer (lists by the C encoder, objects one member a line) gives text
+    that ``json.loads`` reads back as the very data, as ``json.dumps(indent=1)`` would."""
+    import json
+
+    from aeroftc.report._write import _json_text
+
+    text = _json_text(obj)
+    assert json.loads(text) == json.loads(json.dumps(obj, indent=1)) == obj
+
+
+def test_report_json_text_refuses_non_finite_and_indents_objects() -> None:
+    import json
+
+    from aeroftc.report._write import _json_text
+
+    with pytest.raises(ValueError):
+        _json_text({"a": [1.0, float("nan")]})
+    with pytest.raises(ValueError):
+        _json_text({"a": {"b": float("inf")}})
+    text = _json_text({"a": {"b": [1, 2]}, "c": {}})
+    assert text == '{\n "a": {\n  "b": [1, 2]\n },\n "c": {}\n}'
+    assert json.loads(text) == {"a": {"b": [1, 2]}, "c": {}}
