@@ -3,7 +3,8 @@
 ``savefig`` of a figure with constrained layout draws it once with drawing disabled (to run
 the layout) and once for real; ``aeroftc.report._figure_bytes`` runs the layout alone and
 draws once.  Checked here against plain ``savefig`` of a twin figure built the same way
-(an independent computation: matplotlib's own two-pass path), byte for byte, on figures
+(an independent computation: matplotlib's own two-pass path), pixel for pixel (the files
+differ: ours are RGB at zlib level 3, matplotlib's RGBA at level 6), on figures
 that exercise what the layout moves: log axes with mathtext ticks, a colorbar, shared
 axes, a suptitle, a "best" legend, annotations, and one real figure of the report.
 """
@@ -30,6 +31,19 @@ def _plain(fig: Any, fmt: str = "png") -> bytes:
     meta = {"Software": None} if fmt == "png" else {"Date": None}
     fig.savefig(buf, format=fmt, dpi=110, metadata=meta)
     return buf.getvalue()
+
+
+def _pixels(png: bytes) -> tuple[np.ndarray, Any]:
+    """A PNG's pixels as RGBA and its resolution (pHYs)."""
+    from PIL import Image
+
+    img = Image.open(io.BytesIO(png))
+    return np.asarray(img.convert("RGBA")), img.info.get("dpi")
+
+
+def _same_picture(a: bytes, b: bytes) -> bool:
+    (pa, da), (pb, db) = _pixels(a), _pixels(b)
+    return pa.shape == pb.shape and bool((pa == pb).all()) and da == db
 
 
 def _log_legend() -> Any:
@@ -85,7 +99,8 @@ MAKERS: dict[str, Callable[[], Any]] = {
 def test_one_draw_gives_the_bytes_of_savefig(name: str) -> None:
     ours = report_mod._figure_bytes(MAKERS[name](), "png")
     assert ours[:8] == b"\x89PNG\r\n\x1a\n"
-    assert ours == _plain(MAKERS[name]())
+    assert _same_picture(ours, _plain(MAKERS[name]()))
+    assert len(ours) < len(_plain(MAKERS[name]()))
 
 
 def test_the_figure_keeps_its_layout_engine_and_saves_the_same_again() -> None:
@@ -94,12 +109,12 @@ def test_the_figure_keeps_its_layout_engine_and_saves_the_same_again() -> None:
     first = report_mod._figure_bytes(fig, "png")
     assert fig.get_layout_engine() is engine    # put back: a later change is laid out again
     assert fig.dpi == 100                       # the save's dpi was for the save only
-    assert report_mod._figure_bytes(fig, "png") == first == _plain(fig)
+    assert report_mod._figure_bytes(fig, "png") == first and _same_picture(first, _plain(fig))
     fig.axes[0].set_title("another, much longer title: the layout engine must still run")
     changed = report_mod._figure_bytes(fig, "png")
     twin = _log_legend()
     twin.axes[0].set_title("another, much longer title: the layout engine must still run")
-    assert changed != first and changed == _plain(twin)
+    assert not _same_picture(changed, first) and _same_picture(changed, _plain(twin))
 
 
 def test_svg_and_figures_without_constrained_layout_are_saved_plainly() -> None:
@@ -127,12 +142,13 @@ def test_a_frozen_layout_saves_the_svg_of_matplotlibs_placeholder_once() -> None
             return _plain(fig, "svg")
 
     ours, theirs = _colorbar_shared(), _colorbar_shared()
-    assert report_mod._figure_bytes(ours, "png") == _plain(theirs)
+    assert _same_picture(report_mod._figure_bytes(ours, "png"), _plain(theirs))
     _freeze_layout(ours)
     theirs.set_layout_engine("none")            # matplotlib's own way to keep a layout
     assert ours.get_layout_engine() is None
     assert svg(ours) == svg(theirs)
-    assert report_mod._figure_bytes(ours, "png") == _plain(theirs)  # the layout is kept
+    assert report_mod._figure_bytes(ours, "png") == _plain(theirs)  # the layout is kept (no
+    # engine now: saved plainly, the same bytes)
 
 
 _JSON = st.recursive(
@@ -167,3 +183,16 @@ def test_report_json_text_refuses_non_finite_and_indents_objects() -> None:
     text = _json_text({"a": {"b": [1, 2]}, "c": {}})
     assert text == '{\n "a": {\n  "b": [1, 2]\n },\n "c": {}\n}'
     assert json.loads(text) == {"a": {"b": [1, 2]}, "c": {}}
+
+
+def test_a_transparent_figure_keeps_its_alpha() -> None:
+    """Only an opaque picture is written as RGB; a see-through one keeps its alpha."""
+    from PIL import Image
+
+    fig, twin = _log_legend(), _log_legend()
+    for f in (fig, twin):
+        f.patch.set_alpha(0.0)
+    ours = report_mod._figure_bytes(fig, "png")
+    assert Image.open(io.BytesIO(ours)).mode == "RGBA"
+    assert _same_picture(ours, _plain(twin))
+    assert Image.open(io.BytesIO(report_mod._figure_bytes(_log_legend(), "png"))).mode == "RGB"
