@@ -180,3 +180,28 @@ def test_a_hung_child_is_killed_after_its_timeout_and_reaped() -> None:
     assert time.perf_counter() - t0 < 10
     with pytest.raises(ChildProcessError):
         os.waitpid(pid, os.WNOHANG)   # reaped: no zombie left
+
+
+def test_texts_made_while_building_are_the_texts_written_after(
+        tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    """With ``_draw=True`` each process also writes its sections' report.json member and
+    CSV text as it builds them (the child's come back with its sections): the files are
+    those the same report gives when everything is written afterwards, byte for byte."""
+    import json
+
+    from aeroftc.report._render import _json_text
+
+    _sections(monkeypatch)
+    forked = _build(monkeypatch, "2", _draw=True)
+    texts = forked._drawn_texts  # type: ignore[attr-defined]  # set by build_report(_draw=True)
+    assert len(texts) == len(forked.sections) and all(t is not None for t in texts)
+    assert forked.section("spy").data["pid"] != os.getpid()   # one came from the child
+    pre = report_mod.write_report(forked, tmp_path / "pre")
+    object.__setattr__(forked, "_drawn_texts", None)          # written here, from the report
+    post = report_mod.write_report(forked, tmp_path / "post")
+    assert pre.json.read_bytes() == post.json.read_bytes()
+    assert pre.json.read_text() == _json_text(forked.to_dict()) + "\n"
+    assert json.loads(pre.json.read_text()) == forked.to_dict()
+    assert [p.name for p in pre.csv] == [p.name for p in post.csv] and pre.csv
+    for a, b in zip(pre.csv, post.csv, strict=True):
+        assert a.read_bytes() == b.read_bytes()

@@ -165,7 +165,7 @@ def test_report_json_text_reads_back_as_its_data(obj: Any) -> None:
     that ``json.loads`` reads back as the very data, as ``json.dumps(indent=1)`` would."""
     import json
 
-    from aeroftc.report._write import _json_text
+    from aeroftc.report._render import _json_text
 
     text = _json_text(obj)
     assert json.loads(text) == json.loads(json.dumps(obj, indent=1)) == obj
@@ -174,7 +174,7 @@ def test_report_json_text_reads_back_as_its_data(obj: Any) -> None:
 def test_report_json_text_refuses_non_finite_and_indents_objects() -> None:
     import json
 
-    from aeroftc.report._write import _json_text
+    from aeroftc.report._render import _json_text
 
     with pytest.raises(ValueError):
         _json_text({"a": [1.0, float("nan")]})

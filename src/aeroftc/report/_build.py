@@ -22,7 +22,7 @@ from ..model import Aircraft, airliner
 if TYPE_CHECKING:
     from ..loop import Loop
 from ._model import DemoInput, Report, Section, SectionSpec
-from ._render import _face
+from ._render import _face, _section_texts
 
 # --------------------------------------------------------------------------------------------
 # Building
@@ -121,7 +121,7 @@ def build_report(
         if unknown:
             raise ReportError(f"unknown section(s) {sorted(unknown)}; sections: {ids}")
     todo = [spec for spec in SECTIONS if wanted is None or spec.id in wanted]
-    sections, pngs = _build_sections(todo, inp, on_step, draw=bool(_draw))
+    sections, pngs, texts = _build_sections(todo, inp, on_step, draw=bool(_draw))
     loop_name = None if inp.loop is None else getattr(inp.loop, "name", None) or type(
         inp.loop).__name__
     rep = Report(
@@ -132,6 +132,7 @@ def build_report(
         version=__version__, seconds=time.perf_counter() - t0)
     if _draw:  # not a field: the drawn bytes are no part of the report's value
         object.__setattr__(rep, "_drawn_pngs", pngs)
+        object.__setattr__(rep, "_drawn_texts", texts)
     return rep
 
 
@@ -189,14 +190,17 @@ class _Queue:
             fcntl.lockf(self.fd, fcntl.LOCK_UN)
 
 
-def _drawn(sec: Section) -> dict[str, bytes]:
-    """The section's figures rendered as PNG, by ``<section>_<name>``."""
-    return {f"{sec.id}_{f.name}": _face()._figure_bytes(f.figure, "png") for f in sec.figures}
+def _drawn(sec: Section) -> tuple[dict[str, bytes], dict[str, str]]:
+    """The section's figures rendered as PNG, by ``<section>_<name>``, and its text in the
+    report's files (:func:`~aeroftc.report._render._section_texts`)."""
+    return ({f"{sec.id}_{f.name}": _face()._figure_bytes(f.figure, "png")
+             for f in sec.figures}, _section_texts(sec))
 
 
 def _build_sections(specs: list[SectionSpec], inp: DemoInput,
                     on_step: Callable[[str, SectionSpec, Section | None], None] | None,
-                    *, draw: bool = False) -> tuple[list[Section], dict[str, bytes]]:
+                    *, draw: bool = False
+                    ) -> tuple[list[Section], dict[str, bytes], list[dict[str, str] | None]]:
     """Build ``specs``; with two usable cores a forked child builds some of them at the
     same time: costliest first (``SectionSpec.cost``), the child starting with the
     costliest, each process taking the next section as soon as it is free (a cost guessed
@@ -213,6 +217,7 @@ def _build_sections(specs: list[SectionSpec], inp: DemoInput,
     """
     built: dict[int, Section] = {}   # by position in specs (ids of a user's list may repeat)
     pngs: dict[str, bytes] = {}
+    texts: list[dict[str, str] | None] = [None] * len(specs)
     # costliest first (longest-processing-time scheduling): the child starts with the
     # costliest, then each process takes the next as soon as it is free
     order = sorted(range(len(specs)), key=lambda k: -float(specs[k].cost))
@@ -249,7 +254,8 @@ def _build_sections(specs: list[SectionSpec], inp: DemoInput,
                 _call_on_step(on_step, "start", spec, None)
             built[k] = _build_one(spec, inp)
             if draw:
-                pngs.update(_drawn(built[k]))
+                drawn_png, texts[k] = _drawn(built[k])
+                pngs.update(drawn_png)
             if on_step:
                 _call_on_step(on_step, "done", spec, built[k])
         # the child gets at least 5 minutes, or 4× what this process took for its share;
@@ -277,15 +283,18 @@ def _build_sections(specs: list[SectionSpec], inp: DemoInput,
                 _call_on_step(on_step, "start", spec, None)
             if k in theirs:
                 sec = got[0][theirs[k]]  # type: ignore[index]  # theirs is non-empty only when got is set
-                pngs.update(got[2].get(theirs[k], {}))  # type: ignore[index]  # as above
+                if theirs[k] in got[2]:  # type: ignore[index]  # as above
+                    drawn_png, texts[k] = got[2][theirs[k]]  # type: ignore[index]  # as above
+                    pngs.update(drawn_png)
             else:
                 sec = _build_one(spec, inp)
                 if draw:
-                    pngs.update(_drawn(sec))
+                    drawn_png, texts[k] = _drawn(sec)
+                    pngs.update(drawn_png)
             built[k] = sec
             if on_step:
                 _call_on_step(on_step, "done", spec, sec)
-    return [built[k] for k in range(len(specs))], pngs
+    return [built[k] for k in range(len(specs))], pngs, texts
 
 
 def _shared_imports() -> None:
@@ -329,7 +338,7 @@ def _child_build(order: list[SectionSpec], queue: _Queue, inp: DemoInput, path: 
 
 def _child_result(pid: int, path: str, timeout: float
                   ) -> tuple[dict[int, Section], list[tuple[Any, ...]],
-                             dict[int, dict[str, bytes]]] | None:
+                             dict[int, tuple[dict[str, bytes], dict[str, str]]]] | None:
     """Wait for the child (at most ``timeout`` s, then it is killed); its sections and PNGs
     (by index in the cost order) and warnings, or None if it failed in any way."""
     try:

@@ -186,22 +186,30 @@ class Report:
 
     def to_dict(self) -> dict[str, Any]:
         """Every number of the report (``report.json``); non-finite floats become null."""
+        return {**self._head_dict(),
+                "sections": {s.id: _section_dict(s) for s in self.sections}}
+
+    def _head_dict(self) -> dict[str, Any]:
+        """:meth:`to_dict` without its ``"sections"`` (the last key)."""
         return {
             "title": self.title, "model": self.model, "failed": self.failed,
             "builtin": self.builtin, "loop": self.loop, "created_utc": self.created_utc,
-            "aeroftc_version": self.version, "seconds": _jsonable(self.seconds),
-            "sections": {s.id: {
-                "title": s.title, "summary": s.summary, "skipped": s.skipped,
-                "seconds": _jsonable(s.seconds), "data": _jsonable(s.data),
-                "paper": _jsonable(s.paper), "notes": [str(n) for n in s.notes],
-                # the cells are JSON-ready already (one pass, not two: tens of thousands)
-                "tables": {t.name: {"caption": t.caption, "show": _jsonable(t.show),
-                                    "columns": [str(c) for c in t.columns],
-                                    "rows": [[_table_cell(v) for v in r] for r in t.rows]}
-                           for t in s.tables},
-                "figures": [f"figures/{s.id}_{f.name}.png" for f in s.figures],
-            } for s in self.sections},
-        }
+            "aeroftc_version": self.version, "seconds": _jsonable(self.seconds)}
+
+
+def _section_dict(s: Section) -> dict[str, Any]:
+    """One section of :meth:`Report.to_dict` (``report.json``'s ``sections[id]``)."""
+    return {
+        "title": s.title, "summary": s.summary, "skipped": s.skipped,
+        "seconds": _jsonable(s.seconds), "data": _jsonable(s.data),
+        "paper": _jsonable(s.paper), "notes": [str(n) for n in s.notes],
+        # the cells are JSON-ready already (one pass, not two: tens of thousands)
+        "tables": {t.name: {"caption": t.caption, "show": _jsonable(t.show),
+                            "columns": [str(c) for c in t.columns],
+                            "rows": [[_table_cell(v) for v in r] for r in t.rows]}
+                   for t in s.tables},
+        "figures": [f"figures/{s.id}_{f.name}.png" for f in s.figures],
+    }
 
 
 @dataclass(frozen=True)

@@ -6,6 +6,7 @@ import base64
 import csv
 import html
 import io
+import json
 import math
 import os
 import sys
@@ -19,7 +20,7 @@ import numpy as np
 
 if TYPE_CHECKING:
     from matplotlib.figure import Figure
-from ._model import Cell, Report, ReportTable, Section
+from ._model import Cell, Report, ReportTable, Section, _section_dict
 
 # --------------------------------------------------------------------------------------------
 # JSON, CSV, HTML
@@ -76,6 +77,45 @@ _DPI = 110
 #: zlib level of the PNG files: 3 compresses the report's figures (opaque, drawn as RGB)
 #: to 7 % less than matplotlib's RGBA at level 6, in 60 % of the time.
 _PNG_LEVEL = 3
+
+
+def _json_text(obj: Any, indent: str = "") -> str:
+    """``obj`` (plain JSON data) as JSON text: every object's members one per line,
+    indented one space a level; a list on one line (numbers, table rows, curves).
+
+    The same values as ``json.dumps(obj, indent=1)`` (``json.loads`` gives back ``obj``),
+    but lists are encoded by the json module's C encoder, which ``indent`` turns off: the
+    report's 10⁵ numbers are written several times faster and the file is half as long.
+    Non-finite floats are refused (strict JSON), as with ``allow_nan=False``.
+    """
+    if isinstance(obj, dict) and obj:
+        inner = indent + " "
+        items = [f"{inner}{json.dumps(str(k))}: {_json_text(v, inner)}" for k, v in obj.items()]
+        return "{\n" + ",\n".join(items) + "\n" + indent + "}"
+    return json.dumps(obj, allow_nan=False)
+
+
+def _section_texts(sec: Section) -> dict[str, str]:
+    """What :func:`aeroftc.write_report` writes of ``sec`` as text: its member of
+    report.json's ``"sections"`` (``"json"``, at its indentation there) and each table's CSV
+    (``"csv/<table>"``).  ``build_report(_draw=True)`` makes it in the process that built the
+    section, so the writing after the build has less left to do."""
+    out = {"json": _json_text(_section_dict(sec), "  ")}
+    for t in sec.tables:
+        out[f"csv/{t.name}"] = _csv_text(t)
+    return out
+
+
+def _report_json(report: Report, sections: list[str | None]) -> str:
+    """report.json's text: ``_json_text(report.to_dict())``, with the sections' texts
+    given in ``sections`` (by position; None: made here) used as they are."""
+    head = report._head_dict()
+    lines = [f" {json.dumps(k)}: {_json_text(v, ' ')}" for k, v in head.items()]
+    members = [f"  {json.dumps(s.id)}: "
+               + (text if text is not None else _json_text(_section_dict(s), "  "))
+               for s, text in zip(report.sections, sections, strict=True)]
+    lines.append(' "sections": ' + ("{\n" + ",\n".join(members) + "\n }" if members else "{}"))
+    return "{\n" + ",\n".join(lines) + "\n}"
 
 
 def _figure_bytes(fig: Figure, fmt: str) -> bytes:

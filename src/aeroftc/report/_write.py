@@ -2,11 +2,10 @@
 
 from __future__ import annotations
 
-import json
 import os
 import shutil
 from pathlib import Path
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -16,29 +15,13 @@ from ..errors import OutputExistsError, ReportError, type_error
 if TYPE_CHECKING:
     pass
 from ._model import Report, ReportFiles
-from ._render import _csv_text, _face, _freeze_layout, render_html
+from ._render import _csv_text, _face, _freeze_layout, _report_json, render_html
 
 #: The marker file that identifies a directory written by :func:`write_report`.
 MARKER = ".aeroftc-report"
 
 # Writing
 # --------------------------------------------------------------------------------------------
-
-
-def _json_text(obj: Any, indent: str = "") -> str:
-    """``obj`` (plain JSON data) as JSON text: every object's members one per line,
-    indented one space a level; a list on one line (numbers, table rows, curves).
-
-    The same values as ``json.dumps(obj, indent=1)`` (``json.loads`` gives back ``obj``),
-    but lists are encoded by the json module's C encoder, which ``indent`` turns off: the
-    report's 10⁵ numbers are written several times faster and the file is half as long.
-    Non-finite floats are refused (strict JSON), as with ``allow_nan=False``.
-    """
-    if isinstance(obj, dict) and obj:
-        inner = indent + " "
-        items = [f"{inner}{json.dumps(str(k))}: {_json_text(v, inner)}" for k, v in obj.items()]
-        return "{\n" + ",\n".join(items) + "\n" + indent + "}"
-    return json.dumps(obj, allow_nan=False)
 
 
 def check_output_dir(out: str | os.PathLike[str], overwrite: bool = False) -> bool:
@@ -133,13 +116,19 @@ def write_report(report: Report, out: str | os.PathLike[str], *, overwrite: bool
                 _freeze_layout(fig)
                 (stage / "figures" / f"{key}.svg").write_bytes(_face()._figure_bytes(fig, "svg"))
                 fig_paths.append(out / "figures" / f"{key}.svg")
-        for s in report.sections:
+        # the sections' JSON and CSV text ``build_report(_draw=True)`` wrote as it built them
+        texts = getattr(report, "_drawn_texts", None)
+        if texts is None or len(texts) != len(report.sections):
+            texts = [None] * len(report.sections)
+        for s, pre in zip(report.sections, texts, strict=True):
             for t in s.tables:
                 name = f"{s.id}_{t.name}.csv"
-                (stage / "data" / name).write_text(_csv_text(t), encoding="utf-8")
+                text = pre[f"csv/{t.name}"] if pre else _csv_text(t)
+                (stage / "data" / name).write_text(text, encoding="utf-8")
                 csv_paths.append(out / "data" / name)
         (stage / "report.json").write_text(
-            _json_text(report.to_dict()) + "\n", encoding="utf-8")
+            _report_json(report, [None if p is None else p["json"] for p in texts]) + "\n",
+            encoding="utf-8")
         (stage / "index.html").write_text(render_html(report, pngs, svg=svg), encoding="utf-8")
         (stage / MARKER).write_text("written by aeroftc demo\n", encoding="utf-8")
         replace_directory(stage, out)
