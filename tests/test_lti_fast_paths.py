@@ -196,19 +196,28 @@ def test_roll_off_points_still_go_to_the_schur_engine() -> None:
     assert np.max(np.abs(g - truth) / np.abs(truth)) < 1e-10
 
 
-def test_engine_choice_ignores_a_stale_cache_entry_at_a_recycled_address(monkeypatch):
-    """The few-points shortcut of `_modal_ok` asks whether this very system's modal form is
-    cached: an entry another (collected) system left under the same id must not count, or
-    the engine, and the last digits, would depend on what ran before in the process."""
+def test_engine_choice_does_not_depend_on_the_cache(monkeypatch):
+    """The engine `_modal_ok` picks is a function of the system and the number of points
+    only: the same with the modal form cached, not cached, or a stale entry another
+    (collected) system left under the same id — else the engine, and the last digits, would
+    depend on what ran before in the process."""
     rng = np.random.default_rng(5)
     ss = StateSpaceData(rng.normal(size=(30, 30)) - 8 * np.eye(30), rng.normal(size=(30, 1)),
                         rng.normal(size=(1, 30)), np.zeros((1, 1)))
+    w = np.array([0.3, 1.0, 7.0])
+    monkeypatch.setattr(lti, "_FORM_CACHE", {})
+    uncached = (lti._modal_ok(ss, 3), lti._modal_ok(ss, 500))
+    g0 = frequency_response_array(ss, w)
     stale = (np.zeros((30, 30)), np.zeros((30, 1)), np.zeros((1, 30)))
-    monkeypatch.setitem(lti._FORM_CACHE, ("modal", id(ss)), (stale, (None,) * 5))
+    lti._FORM_CACHE.clear()
+    lti._FORM_CACHE[("modal", id(ss))] = (stale, (None,) * 5)
     assert not lti._cache_has("modal", ss)
-    assert lti._modal_ok(ss, 3) is False            # 3 points: the Schur engine, as uncached
-    lti._cached_form("modal", ss, lti._modal_form)  # now really cached: the modal test runs
+    assert (lti._modal_ok(ss, 3), lti._modal_ok(ss, 500)) == uncached
+    lti._FORM_CACHE.clear()
+    lti._cached_form("modal", ss, lti._modal_form)  # really cached now
     assert lti._cache_has("modal", ss)
+    assert (lti._modal_ok(ss, 3), lti._modal_ok(ss, 500)) == uncached == (False, True)
+    np.testing.assert_array_equal(frequency_response_array(ss, w), g0)  # to the last bit
 
 
 def test_dtrevc_lookup_leaves_ctypes_pythonapi_prototypes_alone(

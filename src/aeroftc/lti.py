@@ -1115,10 +1115,13 @@ def _modal_terms(T: np.ndarray, Bt: np.ndarray, Ct: np.ndarray, label: np.ndarra
 def _modal_ok(ss: StateSpaceData, n_points: int) -> bool:
     """Whether :func:`_modal_response` is used: enough points, well-conditioned eigenvectors."""
     n = ss.n_states
-    if n_points * min(ss.n_inputs, ss.n_outputs) < 4 * n and not _cache_has("modal", ss):
+    if n_points * min(ss.n_inputs, ss.n_outputs) < 4 * n:
         # the O(n³) eigenvector setup would cost more than it saves: measured (one thread)
         # Schur back substitution vs modal setup + response, one channel: equal at about
-        # 300 points for n = 50–100, 800 for n = 200, 1500 for n = 500
+        # 300 points for n = 50–100, 800 for n = 200, 1500 for n = 500.  Not "unless the
+        # modal form is cached already": the engine, and so the last digits of a result,
+        # must not depend on what ran before in the process (the cache is bounded and
+        # cleared: a margin computed twice differed in its 15th digit)
         return False
     return bool(_cached_form("modal", ss, _modal_form)[4] <= _MODAL_COND_PER_STATE * max(n, 10))
 
