@@ -346,3 +346,49 @@ def test_a_model_with_other_surfaces_is_recorded_not_mixed():
     assert ds["trimmed"].values.ravel().tolist() == [1, 0]
     assert "other" not in str(ds["status"].values[0, 0])
     assert "has surfaces a, b" in str(ds["status"].values[1, 0])
+
+
+def test_the_arrays_of_a_serial_sweep_are_its_dataset_without_xarray(serial):
+    """The report's envelope section reads the sweep's numpy arrays (envelope._sweep with
+    as_arrays=True, no xarray import): the same values, dims and coordinates as the Dataset."""
+    from aeroftc.envelope import _sweep
+
+    sw = _sweep(scaled_airliner, altitude_ft=ALT, mach=MACH, failures=SETS,
+                controller=aeroftc.airliner_controller(), client="serial", as_arrays=True)
+    ds = sw.to_dataset()
+    assert ds.attrs.keys() == serial.attrs.keys()
+    for k in ("aeroftc_sweep_settings", "aeroftc_sweep_fingerprint", "aeroftc_sweep_format"):
+        assert ds.attrs[k] == serial.attrs[k]
+    assert ds.drop_attrs().identical(serial.drop_attrs())
+    view = sw.view()
+    assert sw.failures == [str(f) for f in serial["failure"].values]
+    assert set(view.data_vars) == set(serial.data_vars)
+    assert set(view.coords) == set(serial.coords)
+    assert dict(view.dims) == dict(serial.sizes)
+    for name in (*serial.data_vars, *serial.coords):
+        assert name in view
+        assert view[name].dims == serial[name].dims, name
+        assert view[name].values.dtype == serial[name].values.dtype, name
+        np.testing.assert_array_equal(view[name].values, serial[name].values, err_msg=name)
+    cell, ref = view.sel(failure="rudder"), serial.sel(failure="rudder")
+    for name in serial.data_vars:
+        assert cell[name].dims == ref[name].dims, name
+        np.testing.assert_array_equal(cell[name].values, ref[name].values, err_msg=name)
+    with pytest.raises(KeyError):
+        view.sel(failure="no such failure")
+
+
+def test_the_report_envelope_section_imports_no_xarray():
+    import subprocess
+
+    code = ("import sys; from aeroftc.report._build import _build_one, _default_loop, _face; "
+            "from aeroftc.report._model import DemoInput; from aeroftc import airliner; "
+            "spec = [s for s in _face().SECTIONS if s.id == 'envelope'][0]; "
+            "inp = DemoInput(aircraft=airliner(), failed='stabilizer', loop=_default_loop(), "
+            "builtin=True, default_loop=True); sec = _build_one(spec, inp); "
+            "assert sec.skipped is None, sec.skipped; "
+            "print(sorted(m for m in ('xarray', 'pandas', 'dask') if m in sys.modules))")
+    env = {**os.environ, "MPLBACKEND": "Agg"}
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, env=env,
+                         check=True, timeout=300)
+    assert out.stdout.strip() == "[]"

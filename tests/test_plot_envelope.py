@@ -78,3 +78,24 @@ def test_envelope_figures_refuse_what_is_not_a_sweep(ds) -> None:  # type: ignor
             fn(ds.drop_vars("trimmed"))
     with pytest.raises(ValueError, match="failure 'flap' is not in the sweep"):
         plots.plot_envelope(ds, "flap")
+
+
+def test_envelope_maps_of_the_sweeps_arrays_are_those_of_its_dataset(ds) -> None:  # type: ignore[no-untyped-def]
+    """The report draws plot_envelope from the sweep's arrays (envelope._SweepArrays.view):
+    the same PNG bytes as from the Dataset."""
+    import io
+
+    from aeroftc.envelope import _sweep
+
+    sw = _sweep(aeroftc.scaled_airliner, altitude_ft=ALT, mach=MACH, failures=SETS,
+                controller=aeroftc.airliner_controller(), client="serial", as_arrays=True)
+
+    def png(fig) -> bytes:  # type: ignore[no-untyped-def]
+        buf = io.BytesIO()
+        fig.savefig(buf, format="png", metadata={"Software": None})
+        return buf.getvalue()
+
+    for failure, panels in (("rudder", None), ("stabilizer", ("compensable", "within_limits"))):
+        a = png(plots.plot_envelope(ds, failure, panels=panels))
+        b = png(plots.plot_envelope(sw.view(), failure, panels=panels))  # type: ignore[arg-type]  # a read-only view that reads like the Dataset
+        assert a == b

@@ -628,21 +628,34 @@ def _variables(analyses: Sequence[str]) -> list[str]:
     return names
 
 
+def _blank(alt: np.ndarray, spd: np.ndarray, sets: Sequence[tuple[str, ...]],
+           analyses: Sequence[str]) -> dict[str, np.ndarray]:
+    """Every variable of the sweep at its fill value (numpy arrays, no xarray)."""
+    na, ns, F = alt.size, spd.size, len(sets)
+    out = {}
+    for name in _variables(analyses):
+        dims, dtype, fill, _ = VARIABLES[name]
+        shape = (na, ns) if dims == "c" else (na, ns, F)
+        out[name] = np.full(shape, fill, dtype=object if dtype == "str" else dtype)
+    return out
+
+
 def _skeleton(alt: np.ndarray, spd: np.ndarray, speed_name: str, sets: Sequence[tuple[str, ...]],
-              analyses: Sequence[str], settings: dict[str, Any]) -> Any:
+              analyses: Sequence[str], settings: dict[str, Any],
+              arrays: Mapping[str, np.ndarray] | None = None) -> Any:
+    """The sweep's Dataset: ``arrays`` (default :func:`_blank`) with their dims and attrs."""
     import xarray as xr
 
-    na, ns, F = alt.size, spd.size, len(sets)
+    if arrays is None:
+        arrays = _blank(alt, spd, sets, analyses)
     data = {}
     for name in _variables(analyses):
-        dims, dtype, fill, long = VARIABLES[name]
-        shape = (na, ns) if dims == "c" else (na, ns, F)
+        dims, dtype, _, long = VARIABLES[name]
         d = ("altitude", speed_name) if dims == "c" else ("altitude", speed_name, "failure")
-        arr = np.full(shape, fill, dtype=object if dtype == "str" else dtype)
         attrs = {"long_name": long}
         if dtype == "int8" and name not in ("done",):
             attrs["flag_values"] = "-1 0 1"
-        data[name] = (d, arr, attrs)
+        data[name] = (d, arrays[name], attrs)
     ds = xr.Dataset(
         data,
         coords={"altitude": ("altitude", alt, {"units": "ft"}),
@@ -691,6 +704,118 @@ def _normalise(ds: Any) -> Any:
     if "failure" in ds.coords:
         ds = ds.assign_coords(failure=("failure", _as_str(ds["failure"].values)))
     return ds
+
+
+@dataclass(frozen=True)
+class _SweepArrays:
+    """A sweep computed in memory, as numpy arrays: what :func:`sweep` puts in its Dataset
+    (:meth:`to_dataset`), without importing xarray — which imports pandas and, with dask
+    installed, ``dask.array`` (its duck-array check): about 1 s, more than the report's
+    small sweep itself costs.
+
+    ``arrays`` holds every variable (:data:`VARIABLES` names; ``status`` an object array, as
+    before :func:`_normalise`); ``stats`` is the run's ``aeroftc_sweep_run`` record.
+    """
+
+    altitude: np.ndarray
+    speed: np.ndarray
+    speed_name: str
+    sets: tuple[tuple[str, ...], ...]
+    analyses: tuple[str, ...]
+    settings: dict[str, Any]
+    arrays: dict[str, np.ndarray]
+    stats: dict[str, Any]
+
+    @property
+    def failures(self) -> list[str]:
+        """The failure labels (``"rudder+aileron_left"``), as the Dataset's ``failure``."""
+        return ["+".join(s) for s in self.sets]
+
+    def to_dataset(self) -> Any:
+        """The :class:`xarray.Dataset` of :func:`sweep` (the same arrays, not copied)."""
+        ds = _normalise(_skeleton(self.altitude, self.speed, self.speed_name, self.sets,
+                                  self.analyses, self.settings, self.arrays))
+        ds.attrs["aeroftc_sweep_run"] = json.dumps(self.stats)
+        return ds
+
+    def view(self) -> _ArrayView:
+        """The read-only part of the Dataset interface that :func:`aeroftc.plots.plot_envelope`
+        reads (``name in v``, ``v[name].values``, ``data_vars``, ``coords``, ``dims``,
+        ``sel(failure=label)``), on these arrays, with the Dataset's dims and its normalised
+        ``failure`` and ``status`` strings."""
+        cell = ("altitude", self.speed_name)
+        cols: dict[str, tuple[tuple[str, ...], np.ndarray]] = {}
+        for name in _variables(self.analyses):
+            arr = self.arrays[name]
+            dims = cell if VARIABLES[name][0] == "c" else (*cell, "failure")
+            cols[name] = (dims, _as_str(arr) if name == "status" else arr)
+        coords = {"altitude": (("altitude",), self.altitude),
+                  self.speed_name: ((self.speed_name,), self.speed),
+                  "failure": (("failure",), _as_str(self.failures)),
+                  "n_failed": (("failure",), np.array([len(s) for s in self.sets],
+                                                      dtype=np.int16))}
+        return _ArrayView(cols, coords)
+
+
+class _Column:
+    """One variable of an :class:`_ArrayView`: its dims and ``values``."""
+
+    def __init__(self, dims: tuple[str, ...], values: np.ndarray) -> None:
+        self.dims = dims
+        self.values = values
+
+
+class _ArrayView:
+    """Named numpy arrays over named dims, read like an :class:`xarray.Dataset`
+    (see :meth:`_SweepArrays.view`); ``sel`` picks one label of a dimension coordinate."""
+
+    def __init__(self, data: Mapping[str, tuple[tuple[str, ...], np.ndarray]],
+                 coords: Mapping[str, tuple[tuple[str, ...], np.ndarray]]) -> None:
+        self._data = dict(data)
+        self._coords = dict(coords)
+
+    @property
+    def data_vars(self) -> list[str]:
+        return list(self._data)
+
+    @property
+    def coords(self) -> list[str]:
+        return list(self._coords)
+
+    @property
+    def dims(self) -> dict[str, int]:
+        out: dict[str, int] = {}
+        for dims, arr in (*self._coords.values(), *self._data.values()):
+            out.update(zip(dims, arr.shape, strict=True))
+        return out
+
+    def __contains__(self, name: object) -> bool:
+        return name in self._data or name in self._coords
+
+    def __getitem__(self, name: str) -> _Column:
+        dims, arr = self._data[name] if name in self._data else self._coords[name]
+        return _Column(dims, arr)
+
+    def sel(self, **labels: Any) -> _ArrayView:
+        """The arrays at one label of each dimension coordinate given (that dim dropped)."""
+        data, coords = dict(self._data), dict(self._coords)
+        for dim, label in labels.items():
+            hits = np.flatnonzero(np.asarray(self._coords[dim][1]) == label)
+            if hits.size != 1:
+                raise KeyError(f"{label!r} is not one label of {dim}")
+            k = int(hits[0])
+
+            def at(item: tuple[tuple[str, ...], np.ndarray], dim: str = dim,
+                   k: int = k) -> tuple[tuple[str, ...], np.ndarray]:
+                dims, arr = item
+                if dim not in dims:
+                    return item
+                ax = dims.index(dim)
+                return dims[:ax] + dims[ax + 1:], np.take(arr, k, axis=ax)
+
+            data = {n: at(v) for n, v in data.items()}
+            coords = {n: at(v) for n, v in coords.items()}
+        return _ArrayView(data, coords)
 
 
 def open_sweep(store: str | os.PathLike[str]) -> Any:
@@ -964,8 +1089,36 @@ def sweep(
         settings and their fingerprint, and ``aeroftc_sweep_run`` (JSON: this
         run's counts and timings, not stored).
     """
-    import xarray as xr
+    return _sweep(aircraft, altitude_ft=altitude_ft, mach=mach, kcas=kcas, failures=failures,
+                  analyses=analyses, controller=controller, envelope=envelope, client=client,
+                  store=store, workers=workers, batch_size=batch_size, progress=progress,
+                  dashboard=dashboard, provider_id=provider_id, jsbsim_options=jsbsim_options,
+                  nonlinear=nonlinear)
 
+
+def _sweep(
+    aircraft: str | Callable[[float, float], Aircraft] | Mapping[tuple[float, float], Any],
+    *,
+    altitude_ft: object = None,
+    mach: object = None,
+    kcas: object = None,
+    failures: object = "single",
+    analyses: Sequence[str] | None = None,
+    controller: object = None,
+    envelope: object = None,
+    client: object = None,
+    store: str | os.PathLike[str] | None = None,
+    workers: int | None = None,
+    batch_size: int | None = None,
+    progress: Callable[[int, int], None] | None = None,
+    dashboard: Callable[[str], None] | None = None,
+    provider_id: str | None = None,
+    jsbsim_options: Mapping[str, Any] | None = None,
+    nonlinear: bool | str = False,
+    as_arrays: bool = False,
+) -> Any:
+    """:func:`sweep`; with ``as_arrays`` (in memory only) its :class:`_SweepArrays` instead
+    of the Dataset (no xarray import)."""
     wall0 = time.perf_counter()
     prov, alt, spd = _make_provider(aircraft, altitude_ft, mach, kcas, provider_id,
                                     jsbsim_options)
@@ -1019,12 +1172,15 @@ def sweep(
         stored = chosen + ("nonlinear",)
     spec = _Spec(surfaces=surfaces, sets=tuple(sets), analyses=chosen, envelope=envelope,
                  controller=controller, nonlinear=nl_spec)
-    skeleton = _skeleton(alt, spd, speed_name, sets, stored, settings)
     names = [n for n in _variables(stored) if n != "done"]
 
     writer = None
     mem = None
     if store is not None:
+        import xarray as xr
+
+        assert not as_arrays, "the arrays of a sweep in memory only (store=None)"
+        skeleton = _skeleton(alt, spd, speed_name, sets, stored, settings)
         path = Path(store)
         if path.exists():
             _check_store(path, settings)
@@ -1045,7 +1201,7 @@ def sweep(
         done = np.asarray(xr.open_zarr(str(path), consolidated=False)["done"].values)
         writer = _Writer(path, names + ["done"])
     else:
-        mem = {n: skeleton[n].values.copy() for n in _variables(stored)}
+        mem = _blank(alt, spd, sets, stored)
         done = mem["done"]
     todo = [(int(i), int(j), float(alt[i]), float(spd[j]))
             for i, j in zip(*np.nonzero(done == 0), strict=True)]
@@ -1117,14 +1273,12 @@ def sweep(
     stats["wall_seconds"] = time.perf_counter() - wall0
     if store is not None:    # exactly when there is a writer
         ds = open_sweep(store)
-    else:
-        assert mem is not None
-        ds = skeleton.copy()
-        for name, arr in mem.items():
-            ds[name] = (skeleton[name].dims, arr, skeleton[name].attrs)
-        ds = _normalise(ds)
-    ds.attrs["aeroftc_sweep_run"] = json.dumps(stats)
-    return ds
+        ds.attrs["aeroftc_sweep_run"] = json.dumps(stats)
+        return ds
+    assert mem is not None
+    res = _SweepArrays(altitude=alt, speed=spd, speed_name=speed_name, sets=tuple(sets),
+                       analyses=stored, settings=settings, arrays=mem, stats=stats)
+    return res if as_arrays else res.to_dataset()
 
 
 def sweep_csv(ds: Any, path: str | os.PathLike[str] | None = None, *, overwrite: bool = False,

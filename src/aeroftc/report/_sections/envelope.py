@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 import math
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any, cast
 
 import numpy as np
 
@@ -24,21 +24,23 @@ def _envelope_section(inp: DemoInput) -> Section:
     conditions (issue 15; aeroftc.envelope, aeroftc.robust)."""
     from ... import plots
     from ...constrained import failure_envelope
-    from ...envelope import scaled_airliner, sweep
+    from ...envelope import _sweep, scaled_airliner
     from ...robust import compare_laws
 
     names = tuple(parse_failures(inp.failed, inp.aircraft.surfaces).failed)
     sets: list[tuple[str, ...]] = [(x,) for x in inp.aircraft.surfaces]
     if names not in sets:
         sets.append(names)
-    ds = sweep(scaled_airliner, altitude_ft=ENVELOPE_ALTITUDES_FT, mach=ENVELOPE_MACH,
-               failures=sets, client="serial")
-    trimmed = np.asarray(ds["trimmed"].values) == 1
+    # aeroftc.sweep's arrays, not its Dataset: xarray (with pandas and dask.array) is not
+    # imported for a 16-condition sweep
+    sw = _sweep(scaled_airliner, altitude_ft=ENVELOPE_ALTITUDES_FT, mach=ENVELOPE_MACH,
+                failures=sets, client="serial", as_arrays=True)
+    trimmed = sw.arrays["trimmed"] == 1
     rows = []
-    for k, lab in enumerate(str(f) for f in ds["failure"].values):
-        comp = int((np.asarray(ds["compensable"].values)[..., k][trimmed] == 1).sum())
-        inside = int((np.asarray(ds["within_limits"].values)[..., k][trimmed] == 1).sum())
-        ce = np.asarray(ds["constrained_eps"].values)[..., k][trimmed]
+    for k, lab in enumerate(sw.failures):
+        comp = int((sw.arrays["compensable"][..., k][trimmed] == 1).sum())
+        inside = int((sw.arrays["within_limits"][..., k][trimmed] == 1).sum())
+        ce = sw.arrays["constrained_eps"][..., k][trimmed]
         rows.append((lab, comp, inside, float(np.nanmax(ce)) if np.isfinite(ce).any()
                      else math.nan))
     label = "+".join(names)
@@ -48,7 +50,10 @@ def _envelope_section(inp: DemoInput) -> Section:
     law_rows = tuple((m.name, float(cmp.optimum_eps[i]), float(cmp.robust_eps[i]),
                       float(cmp.paper1_eps[i]), float(cmp.paper1_ratio[i]),
                       float(cmp.paper1_scaled_eps[i])) for i, m in enumerate(models))
-    fig = plots.plot_envelope(ds, label, panels=("compensable", "within_limits"))
+    # the view reads like the sweep's Dataset where plot_envelope reads it (test_envelope
+    # checks the figure is the same)
+    fig = plots.plot_envelope(cast(Any, sw.view()), label,
+                              panels=("compensable", "within_limits"))
     n_tr = int(trimmed.sum())
     return Section(
         id="envelope", title="The flight envelope: every single failure at every condition",
