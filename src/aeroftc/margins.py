@@ -50,7 +50,7 @@ from __future__ import annotations
 import math
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING, Any, overload
 
 import numpy as np
 import scipy.optimize
@@ -175,15 +175,26 @@ def _osborne(M: np.ndarray, iters: int = 60) -> np.ndarray:
     return d
 
 
-def _descend(Mn: np.ndarray, d0: np.ndarray, iters: int = 100,
-             tol: float = 1e-9) -> tuple[np.ndarray, np.ndarray]:
+@overload
+def _descend(Mn: np.ndarray, d0: np.ndarray, iters: int = 100, tol: float = 1e-9,
+             snapshot: None = None) -> tuple[np.ndarray, np.ndarray]: ...
+
+
+@overload
+def _descend(Mn: np.ndarray, d0: np.ndarray, iters: int = 100, tol: float = 1e-9, *,
+             snapshot: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]: ...
+
+
+def _descend(Mn: np.ndarray, d0: np.ndarray, iters: int = 100, tol: float = 1e-9,
+             snapshot: int | None = None) -> tuple[np.ndarray, ...]:
     """Vectorised descent of σ̄(D M D⁻¹) over log D at every frequency (from ``d0``).
 
     Gradient ``∂σ̄/∂x_i = σ̄ (|u_i|² − |v_i|²)`` (u, v the top singular vectors;
     Sezginer & Overton 1990: ``log σ̄`` is convex in ``x = log d``); a step per
     frequency that grows on success and halves on failure, iterating only the
     frequencies still moving.  Every iterate is a valid upper bound, so stopping
-    early costs only tightness.
+    early costs only tightness.  With ``snapshot = j < iters`` the bounds after ``j``
+    steps are returned too (third): exactly those of ``_descend(Mn, d0, j, tol)[0]``.
     """
     x = np.log(d0).copy()
     lim = math.log(_DLIM)
@@ -198,7 +209,10 @@ def _descend(Mn: np.ndarray, d0: np.ndarray, iters: int = 100,
     f, g = evaluate(x, Mn)
     eta = np.full(x.shape[0], 0.5)
     active = np.ones(x.shape[0], dtype=bool)
-    for _ in range(iters):
+    f_snap = None
+    for it in range(iters):
+        if it == snapshot:
+            f_snap = f.copy()
         idx = np.flatnonzero(active)
         if idx.size == 0:
             break
@@ -212,7 +226,9 @@ def _descend(Mn: np.ndarray, d0: np.ndarray, iters: int = 100,
         g[idx] = np.where(ok[:, None], gn, g[idx])
         eta[idx] = np.where(ok, eta[idx] * 1.5, eta[idx] * 0.3)
         active[idx] = (eta[idx] > 1e-6) & ~(ok & (gain <= tol * f[idx]))
-    return f, np.exp(x)
+    if snapshot is None:
+        return f, np.exp(x)
+    return f, np.exp(x), f.copy() if f_snap is None else f_snap
 
 
 def _sigma_max(X: np.ndarray) -> np.ndarray:
@@ -747,8 +763,13 @@ def _decoupled(M: np.ndarray) -> np.ndarray:
 
 def _multiloop_reduced(build: _MBuilder, w: np.ndarray, M: np.ndarray, do_refine: bool,
                        chans: tuple[str, ...], skew: float, at: str,
-                       lat_list: list[DiskMargin]) -> DiskMargin:
-    """Multiloop margin after removing decoupled channels (exact reduction)."""
+                       lat_list: list[DiskMargin],
+                       start: tuple[np.ndarray, np.ndarray] | None = None) -> DiskMargin:
+    """Multiloop margin after removing decoupled channels (exact reduction).
+
+    ``start``: ``_descend(M, _osborne(M))`` (100 steps) on the whole ``M`` when the caller
+    has it, used when no channel is decoupled (then the reduced ``M`` is the whole one).
+    """
     k = M.shape[0]
     dec = _decoupled(M)
     rest = np.flatnonzero(~dec)
@@ -756,7 +777,7 @@ def _multiloop_reduced(build: _MBuilder, w: np.ndarray, M: np.ndarray, do_refine
     if rest.size >= 2:
         sub = _SubBuilder(build, rest)
         Mn = np.moveaxis(M[np.ix_(rest, rest)], 2, 0)
-        ub, d = _descend(Mn, _osborne(Mn))
+        ub, d = start if start is not None and rest.size == k else _descend(Mn, _osborne(Mn))
         cand.append(_embed(_multiloop(sub, w, Mn, ub, d, do_refine, chans, skew, at),
                            rest, k, chans))
     elif rest.size == 1:
@@ -889,19 +910,23 @@ def disk_margins(
     diag = np.abs(np.diagonal(M, axis1=0, axis2=1)).T                 # (k, N)
     with np.errstate(divide="ignore"):
         loop_alpha = np.where(diag > 0, 1.0 / np.where(diag > 0, diag, 1.0), np.inf)
-    if k > 1:
-        ub_osb, _ = _descend(np.moveaxis(M, 2, 0), _osborne(np.moveaxis(M, 2, 0)), iters=40)
-    else:
-        ub_osb = diag[0].copy()
-    with np.errstate(divide="ignore"):
-        multi_alpha = np.where(ub_osb > 0, 1.0 / np.where(ub_osb > 0, ub_osb, 1.0), np.inf)
-
-    if not stable:
+    if not stable:                         # every margin 0: no bound is computed
         lat = tuple(_unstable_margin((c,), skew, at) for c in chans)
         return DiskMargins(at=at, skew=skew, stable=False, loop_at_a_time=lat,
                            multiloop=_unstable_margin(chans, skew, at), omega=w,
                            loop_alpha=np.zeros_like(loop_alpha),
-                           multiloop_alpha=np.zeros_like(multi_alpha), name=loop.name)
+                           multiloop_alpha=np.zeros(w.size), name=loop.name)
+    start = None
+    if k > 1:
+        # the curve is the descent's bound after 40 steps; the multiloop margin continues the
+        # same descent to 100 (one run, read at both: what two runs from Osborne's D gave)
+        Mn = np.moveaxis(M, 2, 0)
+        ub_full, d_full, ub_osb = _descend(Mn, _osborne(Mn), snapshot=40)
+        start = (ub_full, d_full)
+    else:
+        ub_osb = diag[0].copy()
+    with np.errstate(divide="ignore"):
+        multi_alpha = np.where(ub_osb > 0, 1.0 / np.where(ub_osb > 0, ub_osb, 1.0), np.inf)
 
     # loop at a time: exact
     lat_list = [_lat_margin(build, w, diag, c, chans, skew, at, do_refine) for c in range(k)]
@@ -913,7 +938,8 @@ def disk_margins(
                         1 / mm.alpha if mm.alpha > 0 else math.inf, mm.frequency, skew,
                         mm.perturbation, at)
     else:
-        multi = _multiloop_reduced(build, w, M, do_refine, chans, skew, at, lat_list)
+        multi = _multiloop_reduced(build, w, M, do_refine, chans, skew, at, lat_list,
+                                   start=start)
     if omega is None:
         lat_list, multi = _include_infinity(loop, build, lat_list, multi, chans, skew, at)
     return DiskMargins(at=at, skew=skew, stable=True, loop_at_a_time=tuple(lat_list),
