@@ -373,3 +373,19 @@ def test_a_large_gain_margin_is_found_not_reported_infinite() -> None:
     m = loop_margins(Loop(plant, np.eye(1)))[0]
     assert m.gain_margin == pytest.approx(float(gm_ref), rel=1e-9)
     assert m.gain_margin_frequency == pytest.approx(float(wg_ref), rel=1e-9)
+
+
+@pytest.mark.parametrize("snapshot", [0, 1, 40, 99, 100, 150])
+def test_descent_snapshot_is_the_shorter_descent(snapshot):
+    """disk_margins reads the curve multiloop_alpha at step 40 of the multiloop margin's
+    100-step descent: the same bits as a separate 40-step descent."""
+    from aeroftc.margins import _descend, _osborne
+
+    rng = np.random.default_rng(7)
+    Mn = rng.normal(size=(60, 3, 3)) + 1j * rng.normal(size=(60, 3, 3))
+    d0 = _osborne(Mn)
+    f, d, snap = _descend(Mn, d0, iters=100, snapshot=snapshot)
+    f_ref, d_ref = _descend(Mn, d0, iters=100)
+    np.testing.assert_array_equal(f, f_ref)
+    np.testing.assert_array_equal(d, d_ref)
+    np.testing.assert_array_equal(snap, _descend(Mn, d0, iters=min(snapshot, 100))[0])
