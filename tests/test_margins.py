@@ -379,13 +379,47 @@ def test_a_large_gain_margin_is_found_not_reported_infinite() -> None:
 def test_descent_snapshot_is_the_shorter_descent(snapshot):
     """disk_margins reads the curve multiloop_alpha at step 40 of the multiloop margin's
     100-step descent: the same bits as a separate 40-step descent."""
-    from aeroftc.margins import _descend, _osborne
+    from aeroftc.margins import _descend_steps, _osborne
 
     rng = np.random.default_rng(7)
     Mn = rng.normal(size=(60, 3, 3)) + 1j * rng.normal(size=(60, 3, 3))
     d0 = _osborne(Mn)
-    f, d, snap = _descend(Mn, d0, iters=100, snapshot=snapshot)
-    f_ref, d_ref = _descend(Mn, d0, iters=100)
+    f, d, snap = _descend_steps(Mn, d0, iters=100, snapshot=snapshot)
+    f_ref, d_ref = _descend_steps(Mn, d0, iters=100)
     np.testing.assert_array_equal(f, f_ref)
     np.testing.assert_array_equal(d, d_ref)
-    np.testing.assert_array_equal(snap, _descend(Mn, d0, iters=min(snapshot, 100))[0])
+    np.testing.assert_array_equal(snap, _descend_steps(Mn, d0, iters=min(snapshot, 100))[0])
+
+
+def test_two_by_two_upper_bound_in_closed_form():
+    """min over D of σ̄(D M D⁻¹) for 2 × 2 (the multiloop margin of two channels), in closed
+    form: against a bounded scalar minimisation over log d, and never above the iterative
+    descent it replaces; b or c = 0 (decoupled) at the descent's clip."""
+    import scipy.optimize
+
+    from aeroftc.margins import _DLIM, _descend_steps, _optimal_2x2, _osborne
+
+    rng = np.random.default_rng(3)
+    Mn = rng.normal(size=(40, 2, 2)) + 1j * rng.normal(size=(40, 2, 2))
+    Mn[:, 0, 1] *= np.geomspace(1e-4, 1e4, 40)              # badly scaled off-diagonals
+    Mn[0, 0, 1] = 0.0
+    Mn[1, 1, 0] = 0.0
+    Mn[2, 0, 1] = Mn[2, 1, 0] = 0.0
+    f, d = _optimal_2x2(Mn)
+    assert np.all(d[:, 0] == 1.0)
+    lim = math.log(_DLIM)
+    for i in range(Mn.shape[0]):
+        def sig(x: float, i: int = i) -> float:
+            N = Mn[i].copy()
+            N[0, 1] *= math.exp(-x)
+            N[1, 0] *= math.exp(x)
+            return float(np.linalg.svd(N, compute_uv=False)[0])
+
+        best = scipy.optimize.minimize_scalar(sig, bounds=(-lim, lim), method="bounded",
+                                              options={"xatol": 1e-10}).fun
+        assert f[i] <= best * (1 + 1e-12), i
+        assert f[i] >= best * (1 - 1e-9), i                  # a minimum, not below σ̄'s range
+        assert f[i] == pytest.approx(sig(math.log(d[i, 1])), rel=1e-14)
+    it, _ = _descend_steps(Mn, _osborne(Mn))
+    assert np.all(f <= it * (1 + 1e-13))
+    np.testing.assert_allclose(f, it, rtol=1e-6)

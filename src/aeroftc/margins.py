@@ -175,18 +175,49 @@ def _osborne(M: np.ndarray, iters: int = 60) -> np.ndarray:
     return d
 
 
-@overload
-def _descend(Mn: np.ndarray, d0: np.ndarray, iters: int = 100, tol: float = 1e-9,
-             snapshot: None = None) -> tuple[np.ndarray, np.ndarray]: ...
+def _optimal_2x2(Mn: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """``min_D σ̄(D M D⁻¹)`` of 2 × 2 matrices in closed form, and the optimal ``D``
+    (``d[:, 0] = 1``), at every frequency: what :func:`_descend_steps` converges to.
+
+    With ``D = diag(1, e^x)``, ``N = [[a, b e^{-x}], [c e^x, e]]``:
+    ``σ̄(N)² = (F + √(F² − 4 |det N|²)) / 2`` with ``F = ‖N‖_F²``; ``det N = ae − bc``
+    does not depend on ``x`` and ``σ̄²`` increases with ``F``, so the minimum is where
+    ``F = |a|² + |e|² + |b|² e^{−2x} + |c|² e^{2x}`` is least: ``x = ½ ln(|b|/|c|)``,
+    clipped to ``±ln`` :data:`_DLIM` as the descent's steps are (a decoupled direction,
+    ``b`` or ``c`` = 0, pushes it there).  σ̄ is then one SVD per frequency.
+    """
+    lim = math.log(_DLIM)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        x1 = 0.5 * (np.log(np.abs(Mn[:, 0, 1])) - np.log(np.abs(Mn[:, 1, 0])))
+    x1 = np.clip(np.where(np.isnan(x1), 0.0, x1), -lim, lim)    # b = c = 0: any D
+    d = np.ones((Mn.shape[0], 2))
+    d[:, 1] = np.exp(x1)
+    N = (d[:, :, None] * Mn) / d[:, None, :]
+    return np.linalg.svd(N, compute_uv=False)[:, 0], d
+
+
+def _descend(Mn: np.ndarray, d0: np.ndarray, iters: int = 100,
+             tol: float = 1e-9) -> tuple[np.ndarray, np.ndarray]:
+    """``min_D σ̄(D M D⁻¹)`` at every frequency (the μ upper bound) and its ``D``: in closed
+    form for 2 × 2 (:func:`_optimal_2x2`; ``d0``, ``iters``, ``tol`` unused), else by
+    :func:`_descend_steps` from ``d0``."""
+    if Mn.shape[1] == 2:
+        return _optimal_2x2(Mn)
+    return _descend_steps(Mn, d0, iters, tol)
 
 
 @overload
-def _descend(Mn: np.ndarray, d0: np.ndarray, iters: int = 100, tol: float = 1e-9, *,
-             snapshot: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]: ...
+def _descend_steps(Mn: np.ndarray, d0: np.ndarray, iters: int = 100, tol: float = 1e-9,
+                   snapshot: None = None) -> tuple[np.ndarray, np.ndarray]: ...
 
 
-def _descend(Mn: np.ndarray, d0: np.ndarray, iters: int = 100, tol: float = 1e-9,
-             snapshot: int | None = None) -> tuple[np.ndarray, ...]:
+@overload
+def _descend_steps(Mn: np.ndarray, d0: np.ndarray, iters: int = 100, tol: float = 1e-9, *,
+                   snapshot: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]: ...
+
+
+def _descend_steps(Mn: np.ndarray, d0: np.ndarray, iters: int = 100, tol: float = 1e-9,
+                   snapshot: int | None = None) -> tuple[np.ndarray, ...]:
     """Vectorised descent of σ̄(D M D⁻¹) over log D at every frequency (from ``d0``).
 
     Gradient ``∂σ̄/∂x_i = σ̄ (|u_i|² − |v_i|²)`` (u, v the top singular vectors;
@@ -194,7 +225,7 @@ def _descend(Mn: np.ndarray, d0: np.ndarray, iters: int = 100, tol: float = 1e-9
     frequency that grows on success and halves on failure, iterating only the
     frequencies still moving.  Every iterate is a valid upper bound, so stopping
     early costs only tightness.  With ``snapshot = j < iters`` the bounds after ``j``
-    steps are returned too (third): exactly those of ``_descend(Mn, d0, j, tol)[0]``.
+    steps are returned too (third): exactly those of ``_descend_steps(Mn, d0, j, tol)[0]``.
     """
     x = np.log(d0).copy()
     lim = math.log(_DLIM)
@@ -767,8 +798,8 @@ def _multiloop_reduced(build: _MBuilder, w: np.ndarray, M: np.ndarray, do_refine
                        start: tuple[np.ndarray, np.ndarray] | None = None) -> DiskMargin:
     """Multiloop margin after removing decoupled channels (exact reduction).
 
-    ``start``: ``_descend(M, _osborne(M))`` (100 steps) on the whole ``M`` when the caller
-    has it, used when no channel is decoupled (then the reduced ``M`` is the whole one).
+    ``start``: ``_descend(M, _osborne(M))`` on the whole ``M`` when the caller has it, used
+    when no channel is decoupled (then the reduced ``M`` is the whole one).
     """
     k = M.shape[0]
     dec = _decoupled(M)
@@ -777,7 +808,10 @@ def _multiloop_reduced(build: _MBuilder, w: np.ndarray, M: np.ndarray, do_refine
     if rest.size >= 2:
         sub = _SubBuilder(build, rest)
         Mn = np.moveaxis(M[np.ix_(rest, rest)], 2, 0)
-        ub, d = start if start is not None and rest.size == k else _descend(Mn, _osborne(Mn))
+        if start is not None and rest.size == k:
+            ub, d = start
+        else:   # (two channels: the closed form needs no start)
+            ub, d = _descend(Mn, _osborne(Mn) if rest.size > 2 else np.ones((Mn.shape[0], 2)))
         cand.append(_embed(_multiloop(sub, w, Mn, ub, d, do_refine, chans, skew, at),
                            rest, k, chans))
     elif rest.size == 1:
@@ -917,11 +951,16 @@ def disk_margins(
                            loop_alpha=np.zeros_like(loop_alpha),
                            multiloop_alpha=np.zeros(w.size), name=loop.name)
     start = None
-    if k > 1:
+    if k == 2:
+        # the curve: 40 descent steps from Osborne's D (the multiloop margin takes the
+        # optimum in closed form, _optimal_2x2)
+        Mn = np.moveaxis(M, 2, 0)
+        ub_osb = _descend_steps(Mn, _osborne(Mn), iters=40)[0]
+    elif k > 2:
         # the curve is the descent's bound after 40 steps; the multiloop margin continues the
         # same descent to 100 (one run, read at both: what two runs from Osborne's D gave)
         Mn = np.moveaxis(M, 2, 0)
-        ub_full, d_full, ub_osb = _descend(Mn, _osborne(Mn), snapshot=40)
+        ub_full, d_full, ub_osb = _descend_steps(Mn, _osborne(Mn), snapshot=40)
         start = (ub_full, d_full)
     else:
         ub_osb = diag[0].copy()
