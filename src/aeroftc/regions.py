@@ -81,10 +81,7 @@ from dataclasses import dataclass, field, replace
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
-import scipy.ndimage
-import scipy.sparse
-import scipy.sparse.csgraph
-import scipy.spatial
+import scipy.linalg
 
 from . import _stability
 from ._results import no_axes, result
@@ -249,6 +246,8 @@ class StabilityRegion:
         if self.boundary_points.shape[0] == 0:
             return np.full((n1, n2), np.inf)
         h1, h2 = self.k1[1] - self.k1[0], self.k2[1] - self.k2[0]
+        import scipy.spatial
+
         cells = (self.boundary_points - np.array([self.k1[0], self.k2[0]])) / np.array([h1, h2])
         tree = scipy.spatial.cKDTree(cells)
         uu, vv = np.meshgrid(np.arange(n1, dtype=float), np.arange(n2, dtype=float),
@@ -1168,6 +1167,9 @@ def _cut_from_segments(pu: np.ndarray, pv: np.ndarray, qu: np.ndarray, qv: np.nd
 
 
 def _components(cut_h: np.ndarray, cut_v: np.ndarray) -> tuple[int, np.ndarray]:
+    import scipy.sparse
+    import scipy.sparse.csgraph
+
     n1, n2 = cut_v.shape[0], cut_h.shape[1]
     idx = np.arange(n1 * n2).reshape(n1, n2)
     rows, cols = [], []
@@ -1187,6 +1189,8 @@ def _components(cut_h: np.ndarray, cut_v: np.ndarray) -> tuple[int, np.ndarray]:
 def _representatives(labels: np.ndarray, ncomp: int, cut_h: np.ndarray,
                      cut_v: np.ndarray) -> np.ndarray:
     """For each region, its node farthest from every cut edge."""
+    import scipy.ndimage
+
     touched = np.zeros(labels.shape, bool)
     touched[:-1, :] |= cut_h
     touched[1:, :] |= cut_h
@@ -1573,6 +1577,8 @@ def _tiny_region(view: _LoopView, ch: tuple[int, int], g1: np.ndarray, g2: np.nd
     two).  The mask is decided at every node, not one node per region.  ``None`` when
     the coefficients do not reproduce the closed loop (:func:`_tiny_reproduces`).
     """
+    import scipy.ndimage
+
     n1, n2 = g1.size, g2.size
     lo1, lo2 = g1[0], g2[0]
     h1, h2 = (g1[-1] - lo1) / (n1 - 1), (g2[-1] - lo2) / (n2 - 1)
@@ -1704,6 +1710,8 @@ def stability_region(
     instead (Routh–Hurwitz of the closed-loop characteristic polynomial at every node;
     ``note`` starts with "closed form").
     """
+    import scipy.ndimage
+
     if isinstance(methods, np.ndarray):
         methods = methods.tolist()
     if not isinstance(methods, str) and (not isinstance(methods, Iterable)
