@@ -161,3 +161,23 @@ def test_from_statespace_round_trip() -> None:
 
     with pytest.raises(ModelError, match="discrete"):
         Aircraft.from_statespace(control.ss([[0.5]], [[1.0]], [[1.0]], [[0.0]], 0.1))
+
+
+def test_airliner_is_parsed_once_and_each_call_is_its_own_model():
+    """airliner() reads data/airliner.toml once (model._airliner_table, cached); the models
+    built from it share no array with each other or with the table, which stays as parsed."""
+    import copy
+    import tomllib
+    from importlib import resources
+
+    from aeroftc.model import _airliner_table, airliner
+
+    a, b = airliner(), airliner()
+    ref = tomllib.loads(resources.files("aeroftc").joinpath("data/airliner.toml")
+                        .read_text(encoding="utf-8"))
+    assert _airliner_table() == ref
+    snapshot = copy.deepcopy(_airliner_table())
+    assert a.to_dict() == b.to_dict()
+    for name in ("A", "B", "lower_deg", "upper_deg"):
+        assert not np.shares_memory(getattr(a, name), getattr(b, name)), name
+    assert _airliner_table() == snapshot

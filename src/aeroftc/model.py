@@ -32,6 +32,7 @@ File format (TOML)::
 
 from __future__ import annotations
 
+import functools
 import math
 import os
 import tomllib
@@ -415,6 +416,11 @@ def airliner() -> Aircraft:
     The matrices are kept as printed, including the last row of A
     (``gamma' = omega_y - 0.1087 gamma``; see ``docs/papers.md``).
     """
+    return model_from_dict(_airliner_table(), where="aeroftc/data/airliner.toml")
+
+
+@functools.cache
+def _airliner_table() -> dict[str, Any]:
+    """``data/airliner.toml`` parsed once (read only: :func:`model_from_dict` copies it)."""
     ref = resources.files("aeroftc").joinpath("data/airliner.toml")
-    data = tomllib.loads(ref.read_text(encoding="utf-8"))
-    return model_from_dict(data, where="aeroftc/data/airliner.toml")
+    return tomllib.loads(ref.read_text(encoding="utf-8"))
