@@ -32,17 +32,17 @@ SECTIONS: tuple[SectionSpec, ...] = (
     SectionSpec("coverage", "Failure coverage: every single and double failure",
                 _coverage_section, cost=0.2),
     SectionSpec("lateral", "Lateral loop stability by every method (paper 2)", _lateral_section,
-                needs_loop=True, cost=0.95),
+                needs_loop=True, cost=0.9),
     SectionSpec("region", "Stability domain in the gain plane (paper 2, Fig. 3)",
-                _region_section, needs_loop=True, cost=3.3),
+                _region_section, needs_loop=True, cost=2.8),
     SectionSpec("margins", "Disk margins: one loop at a time and all loops at once",
-                _margins_section, needs_loop=True, cost=0.7),
+                _margins_section, needs_loop=True, cost=0.55),
     SectionSpec("closed_loop", "The reconfigured aircraft in closed loop (paper 1 × paper 2)",
-                _closed_loop_section, builtin_only=True, cost=0.4),
+                _closed_loop_section, builtin_only=True, cost=0.3),
     SectionSpec("jsbsim", "A real aircraft (JSBSim)", _jsbsim_section, cost=0.85),
 
     SectionSpec("envelope", "The flight envelope: every single failure at every condition",
-                _envelope_section, builtin_only=True, cost=1.5),
+                _envelope_section, builtin_only=True, cost=0.9),
 )
 
 
