@@ -332,6 +332,9 @@ def test_discrete_disk_margin_includes_the_nyquist_frequency() -> None:
 def test_marginal_loop_has_zero_disk_margin() -> None:
     dm = disk_margins(lateral_example().with_gains([0.0, 0.0]))
     assert not dm.stable and dm.multiloop.alpha == 0.0
+    # no bound is computed for a loop that is not stable: the curves are zero on the grid
+    assert dm.multiloop_alpha.shape == dm.omega.shape and not dm.multiloop_alpha.any()
+    assert dm.loop_alpha.shape == (2, dm.omega.size) and not dm.loop_alpha.any()
 
 
 def test_disk_margin_at_infinity_with_a_delay() -> None:
