@@ -255,14 +255,20 @@ def _brute_limit_use(time: np.ndarray, demand: np.ndarray, rate_hit: np.ndarray,
     return out
 
 
+@pytest.mark.parametrize("limits", ["airliner", "not holding 0"])
 @pytest.mark.parametrize("block", [1, 2, 7, 50])
-def test_tally_in_blocks_equals_a_plain_loop(block: int) -> None:
-    """The limit bookkeeping fed in time blocks (edges carried across, sparse change search)
-    gives the periods, times and extremes of a plain loop over every sample."""
+def test_tally_in_blocks_equals_a_plain_loop(block: int, limits: str) -> None:
+    """The limit bookkeeping fed in time blocks (edges carried across, sparse change search,
+    masks only for the columns whose block extremes leave the limits) gives the periods,
+    times and extremes of a plain loop over every sample — also for limits that do not
+    hold 0 (every demand then counts as beyond, on the side of the 0)."""
     rng = np.random.default_rng(block)
     S, N, n, dt = 5, 61, 8, 0.1
     time = np.arange(N) * dt
-    lo, hi = (np.asarray(v, float) for v in AC.limits_deg)
+    lo, hi = (np.asarray(v, float).copy() for v in AC.limits_deg)
+    if limits != "airliner":
+        lo[2], hi[2] = 1.5, 10.0               # above 0
+        lo[5], hi[5] = -20.0, -0.5             # below 0
     # piecewise-constant demands that cross the limits, touch them and sit on them
     levels = rng.choice([-30.0, -1.0, 0.0, 2.0, 30.0], size=(S, 12, n))
     demand = np.repeat(levels, 6, axis=1)[:, :N]

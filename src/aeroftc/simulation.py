@@ -883,23 +883,44 @@ class _Tally:
         self.starts: dict[str, list[np.ndarray]] = {"upper": [], "lower": []}
         self.ends: dict[str, list[np.ndarray]] = {"upper": [], "lower": []}
         self.t0 = 0
+        self.top, self.bottom, self.zero_hi, self.zero_lo = _bounds(lo, hi)
 
     def add(self, demand: np.ndarray, rate_hit: np.ndarray | None) -> None:
         T = demand.shape[0]
         t0, self.t0 = self.t0, self.t0 + T
         # sample k holds over [t_k, t_k + dt); the last sample (t_final) closes the run
         cnt = T if t0 + T < self.N else T - 1
-        over, under = _outside(demand, self.lo, self.hi)             # (T, S, n)
         u8 = np.uint8
+        if cnt > 0 and rate_hit is not None:
+            self.n_rate += np.add.reduce(rate_hit[:cnt].view(u8), axis=0, dtype=np.int32)
+        bmax, bmin = demand.max(axis=0), demand.min(axis=0)          # (S, n)
+        np.maximum(self.dmax, bmax, out=self.dmax)
+        np.minimum(self.dmin, bmin, out=self.dmin)
+        # the masks of _outside are needed only for the columns (run, surface) whose block
+        # extremes lie beyond a limit (a NaN extreme too: ~(x <= top)) or that were beyond
+        # at the end of the last block (a period may end here); every other column is
+        # inside throughout: nothing to count, no edge.  The same comparisons, on fewer
+        # columns (a few per cent of them in a typical batch)
+        zero_hi, zero_lo = self.zero_hi, self.zero_lo
+        up, down = self.prev["upper"], self.prev["lower"]
+        live = ~(bmax <= self.top) | ~(bmin >= self.bottom) | up | down
+        if zero_lo.any() or zero_hi.any():
+            live |= zero_lo | zero_hi
+        s_idx, j_idx = np.nonzero(live)
+        if not s_idx.size:
+            return
+        sub = demand[:, s_idx, j_idx]                                 # (T, columns)
+        over, under = ~(sub <= self.top[j_idx]), ~(sub >= self.bottom[j_idx])
+        if zero_lo.any():
+            over |= zero_lo[j_idx]
+        if zero_hi.any():
+            under |= zero_hi[j_idx]
         if cnt > 0:
             on = over[:cnt] | under[:cnt] if under[:cnt].any() else over[:cnt]
-            self.n_on += np.add.reduce(on.view(u8), axis=0, dtype=np.int32)
-            if rate_hit is not None:
-                self.n_rate += np.add.reduce(rate_hit[:cnt].view(u8), axis=0, dtype=np.int32)
-        np.maximum(self.dmax, demand.max(axis=0), out=self.dmax)
-        np.minimum(self.dmin, demand.min(axis=0), out=self.dmin)
+            self.n_on[s_idx, j_idx] += np.add.reduce(on.view(u8), axis=0, dtype=np.int32)
         for side, mask in (("upper", over), ("lower", under)):
-            prev = self.prev[side]
+            prev_all = self.prev[side]
+            prev = prev_all[s_idx, j_idx]
             if not (prev.any() or mask.any()):
                 continue
             # the samples where the mask changes (a period starts where the mask is then
@@ -913,12 +934,13 @@ class _Tally:
             if words.size:
                 at = (words[:, None] * 8 + np.arange(8)).ravel()
                 at = at[buf[at] != 0]
-                k, s, j = np.unravel_index(at, mask.shape)
+                k, c = np.unravel_index(at, mask.shape)
+                s, j = s_idx[c], j_idx[c]
                 begins = mask.reshape(-1)[at]
                 for store, sel in ((self.starts, begins), (self.ends, ~begins)):
                     if sel.any():
                         store[side].append(np.stack([s[sel], j[sel], k[sel] + t0]))
-            self.prev[side] = mask[-1].copy()
+            prev_all[s_idx, j_idx] = mask[-1]             # the other columns stay False
 
     def uses(self, time: np.ndarray, surfaces: Sequence[str], dt: float
              ) -> list[tuple[LimitUse, ...]]:
@@ -1215,15 +1237,25 @@ def _allocate(case: _Case, u: np.ndarray, n: int) -> np.ndarray:
     return d
 
 
-def _outside(demand: np.ndarray, lo: np.ndarray, hi: np.ndarray,
-             rtol: float = 1e-9) -> tuple[np.ndarray, np.ndarray]:
-    """``(~inside(demand, 0), ~inside(0, demand))`` of :func:`aeroftc.reconfiguration.limit_use`
-    (the same tolerances), without its ratio arithmetic over the whole time history."""
+def _bounds(lo: np.ndarray, hi: np.ndarray, rtol: float = 1e-9
+            ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """``(top, bottom, zero_hi, zero_lo)`` of :func:`_outside`: a demand is beyond the upper
+    limit unless ``d <= top``, below the lower one unless ``d >= bottom``; ``zero_hi``
+    (``zero_lo``) marks an upper (lower) limit that does not hold 0, so that every
+    demand is beyond the other side (the tolerances of
+    :func:`aeroftc.reconfiguration.limit_use`)."""
     fin_hi, fin_lo = np.isfinite(hi), np.isfinite(lo)
     tol_hi = rtol * np.where(fin_hi & (hi != 0), np.abs(hi), 1.0) + 1e-9
     tol_lo = rtol * np.where(fin_lo & (lo != 0), np.abs(lo), 1.0) + 1e-9
     zero_hi, zero_lo = ~(0.0 <= hi + tol_hi), ~(0.0 >= lo - tol_lo)   # limits not holding 0
-    top, bottom = hi + tol_hi, lo - tol_lo
+    return hi + tol_hi, lo - tol_lo, zero_hi, zero_lo
+
+
+def _outside(demand: np.ndarray, lo: np.ndarray, hi: np.ndarray,
+             rtol: float = 1e-9) -> tuple[np.ndarray, np.ndarray]:
+    """``(~inside(demand, 0), ~inside(0, demand))`` of :func:`aeroftc.reconfiguration.limit_use`
+    (the same tolerances), without its ratio arithmetic over the whole time history."""
+    top, bottom, zero_hi, zero_lo = _bounds(lo, hi, rtol)
     if demand.ndim >= 2 and demand.flags.c_contiguous:
         # (…, N, n) compared as (…, N·n) rows against the bounds tiled N times: the same
         # comparisons, with numpy's inner loop N·n long instead of n
