@@ -362,3 +362,25 @@ def test_kept_pilot_demand_and_deflection_of_the_open_loop_engine(every: int) ->
         for a in (res.time, res.states, res.pilot_deg, res.demand_deg, res.deflection_deg):
             assert not a.flags.writeable
     assert shared >= 3 and beyond >= 3
+
+
+def test_limit_use_built_without_init_is_the_constructed_one() -> None:
+    """The batch builds its LimitUse without the frozen ``__init__`` (sim._frozen): each one
+    equals the instance the constructor builds from its fields — the same ``__dict__`` in
+    the same order, hash, repr, pickle — and the class has no ``__post_init__`` to skip."""
+    import dataclasses
+    import pickle
+
+    assert not hasattr(aeroftc.LimitUse, "__post_init__")
+    batch = aeroftc.simulate_many(AC, _runs(), t_final=3.0)
+    names = [f.name for f in dataclasses.fields(aeroftc.LimitUse)]
+    seen = 0
+    for res in batch:
+        for u in res.limit_use:
+            ref = aeroftc.LimitUse(**{k: getattr(u, k) for k in names})
+            assert list(vars(u)) == list(vars(ref)) == names
+            assert u == ref and hash(u) == hash(ref) and repr(u) == repr(ref)
+            assert pickle.loads(pickle.dumps(u)) == ref
+            assert all(type(getattr(u, k)) is type(getattr(ref, k)) for k in names)
+            seen += bool(u.intervals)
+    assert seen >= 2

@@ -969,20 +969,33 @@ class _Tally:
                                     b[2].tolist(), strict=True):
                 periods.setdefault((s, j), []).append(
                     (float(time[ka]), float(min(time[kb - 1] + dt, t_end)), side))
+        # Python floats of every number at once (tolist: the values float() gives)
+        lo_, hi_ = lo.tolist(), hi.tolist()
+        on_, rate_, ratio_, peak_, max_, min_ = (
+            a.tolist() for a in (on_time, rate_time, peak_ratio, peak_demand, dmax, dmin))
         out = []
         for s in range(S):
             row = []
             for j, name in enumerate(surfaces):
-                intervals = sorted(periods.get((s, j), ()))
-                row.append(LimitUse(
-                    surface=name, lower_deg=float(lo[j]), upper_deg=float(hi[j]),
-                    time_on_limit_s=round(float(on_time[s, j]), 12),
-                    intervals=tuple(intervals),
-                    time_rate_limited_s=round(float(rate_time[s, j]), 12),
-                    peak_ratio=float(peak_ratio[s, j]), peak_demand_deg=float(peak_demand[s, j]),
-                    max_demand_deg=float(dmax[s, j]), min_demand_deg=float(dmin[s, j])))
+                row.append(_frozen(LimitUse, {
+                    "surface": name, "lower_deg": lo_[j], "upper_deg": hi_[j],
+                    "time_on_limit_s": round(on_[s][j], 12),
+                    "intervals": tuple(sorted(periods.get((s, j), ()))),
+                    "time_rate_limited_s": round(rate_[s][j], 12),
+                    "peak_ratio": ratio_[s][j], "peak_demand_deg": peak_[s][j],
+                    "max_demand_deg": max_[s][j], "min_demand_deg": min_[s][j]}))
             out.append(tuple(row))
         return out
+
+
+def _frozen(cls: type, fields: dict[str, Any]) -> Any:
+    """``cls(**fields)`` for a frozen dataclass without ``__post_init__``, given every field
+    in declaration order: the same instance (the same ``__dict__``, hence equality, hash,
+    repr, pickling), without the ``object.__setattr__`` per field of the frozen
+    ``__init__`` (1.8 against 0.3 µs; a batch of 1000 runs builds 8000 LimitUse)."""
+    obj = object.__new__(cls)
+    obj.__dict__.update(fields)
+    return obj
 
 
 #: At most this many scenarios advance together in :func:`_run_open`.
