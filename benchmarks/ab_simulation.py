@@ -93,7 +93,9 @@ def main() -> None:
     ap.add_argument("--a", help="source A (default: the main branch's src)")
     ap.add_argument("--b", default=str(HERE.parent / "src"), help="source B (default: ./src)")
     ap.add_argument("--rounds", type=int, default=5)
-    ap.add_argument("--inner", type=int, default=1, help="pairs per variant per process")
+    ap.add_argument("--inner", type=int, default=3,
+                    help="pairs per variant per process (the first call of a process pays the "
+                    "page faults of a fresh heap; the median sees the steady state)")
     ap.add_argument("--count", type=int, default=1000, help="scenarios")
     ap.add_argument("--only", choices=list(VARIANTS), action="append",
                     help="variants to run (default: all three)")

@@ -364,10 +364,11 @@ def test_kept_pilot_demand_and_deflection_of_the_open_loop_engine(every: int) ->
     assert shared >= 3 and beyond >= 3
 
 
-def test_limit_use_built_without_init_is_the_constructed_one() -> None:
-    """The batch builds its LimitUse without the frozen ``__init__`` (sim._frozen): each one
-    equals the instance the constructor builds from its fields — the same ``__dict__`` in
-    the same order, hash, repr, pickle — and the class has no ``__post_init__`` to skip."""
+def test_results_built_without_init_are_the_constructed_ones() -> None:
+    """The batch builds its LimitUse and SimulationResult without the frozen ``__init__``
+    (sim._frozen): each one equals the instance the constructor builds from its fields —
+    the same ``__dict__`` in the same order, hash, repr, pickle — and neither class has a
+    ``__post_init__`` to skip."""
     import dataclasses
     import pickle
 
@@ -384,3 +385,11 @@ def test_limit_use_built_without_init_is_the_constructed_one() -> None:
             assert all(type(getattr(u, k)) is type(getattr(ref, k)) for k in names)
             seen += bool(u.intervals)
     assert seen >= 2
+    # the results likewise (SimulationResult compares by identity: compare the fields)
+    fields = [f.name for f in dataclasses.fields(aeroftc.SimulationResult)]
+    assert not hasattr(aeroftc.SimulationResult, "__post_init__")
+    for res in batch:
+        ref = aeroftc.SimulationResult(**{k: getattr(res, k) for k in fields})
+        assert list(vars(res)) == list(vars(ref)) == fields
+        assert repr(res) == repr(ref)
+        assert dataclasses.replace(res, label="x").states is res.states

@@ -49,7 +49,7 @@ from collections import OrderedDict
 from collections.abc import Callable, Iterable, Iterator, Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING, Any, TypeVar
 
 import numpy as np
 import scipy.linalg
@@ -89,6 +89,8 @@ __all__ = [
     "simulation_memory",
     "DEFAULT_DT",
 ]
+
+_R = TypeVar("_R")
 
 #: Default step (s): 100 Hz, a usual flight-control computer rate.
 DEFAULT_DT = 0.01
@@ -988,7 +990,7 @@ class _Tally:
         return out
 
 
-def _frozen(cls: type, fields: dict[str, Any]) -> Any:
+def _frozen(cls: type[_R], fields: dict[str, Any]) -> _R:
     """``cls(**fields)`` for a frozen dataclass without ``__post_init__``, given every field
     in declaration order: the same instance (the same ``__dict__``, hence equality, hash,
     repr, pickling), without the ``object.__setattr__`` per field of the frozen
@@ -1208,26 +1210,29 @@ def _run_open(model: Aircraft, plant: _Plant, cases: list[_Case], time: np.ndarr
     hts: list[np.ndarray | None] = []                # Hᵀ per scenario (None: H = I)
     for HT, r0, r1, _ in hruns:
         hts += [HT] * (r1 - r0)
+    # runs whose demand never left the limits (the clip never acted), all at once
+    inside: list[bool] = np.asarray((tally.dmax <= hi).all(axis=1) &
+                                    (tally.dmin >= lo).all(axis=1)).tolist()
+    y_is_x = _outputs_are_states(model)
     out: list[SimulationResult] = [None] * S  # type: ignore[list-item]  # every slot is filled below
-    for s, c in enumerate(cases):
-        pil, HT = Kc[int(cid[s])], hts[s]
+    for s, (c, u, h) in enumerate(zip(cases, cid.tolist(), hid.tolist(), strict=True)):
+        pil, HT = Kc[u], hts[s]
         if HT is None:
             dem = pil
         else:
-            key = (int(hid[s]), int(cid[s]))
-            dem = Kd.get(key)
+            dem = Kd.get((h, u))
             if dem is None:
-                dem = Kd[key] = pil @ HT
+                dem = Kd[h, u] = pil @ HT
         if Kw is not None:
             kw = Kw[s]
-        elif np.all(tally.dmax[s] <= hi) and np.all(tally.dmin[s] >= lo):
+        elif inside[s]:
             kw = dem                                  # the clip never acted: d itself
         else:                                         # the block's clip, on the kept d
             kw = np.maximum(dem, lo)
             np.minimum(kw, hi, out=kw)
         out[perm[s]] = _finish(model, c, {"x": Kx[s], "pilot": pil, "fb": fb, "demand": dem,
                                           "defl": kw},
-                               tk, dt, slice(None), uses[s], own_time=False)
+                               tk, dt, slice(None), uses[s], own_time=False, y_is_x=y_is_x)
     return out
 
 
@@ -1346,40 +1351,49 @@ def _default_label(failure: Failure, sc: Scenario) -> str:
     return f"{failure.label()} failed, {how}"
 
 
+def _outputs_are_states(model: Aircraft) -> bool:
+    """``y = x``: ``C = I`` (square) and ``D = 0`` — the outputs then share the states' array."""
+    C, D = model.C, model.D
+    m = model.n_states
+    return C.shape == (m, m) and np.array_equal(C, np.eye(m)) and not np.any(D)
+
+
 def _finish(model: Aircraft, case: _Case, raw: dict[str, np.ndarray], time: np.ndarray,
             dt: float, kept: slice = slice(None),
-            use: tuple[LimitUse, ...] | None = None, own_time: bool = True
-            ) -> SimulationResult:
+            use: tuple[LimitUse, ...] | None = None, own_time: bool = True,
+            y_is_x: bool | None = None) -> SimulationResult:
     """The result of one run from its kept histories ``raw``.  The result's ``time`` is a
     read-only copy of ``time``, or with ``own_time=False`` ``time`` itself (made read-only:
-    one grid shared by the runs of a batch)."""
-    lo, hi = (np.asarray(v, float) for v in model.limits_deg)
+    one grid shared by the runs of a batch).  ``y_is_x``: :func:`_outputs_are_states` of
+    ``model`` (computed here when None; a batch computes it once)."""
     if use is None:                                 # at the full rate
+        lo, hi = (np.asarray(v, float) for v in model.limits_deg)
         use = _limit_use(time, raw["demand"], raw["rate_hit"], lo, hi,
                          model.surfaces, dt)
     if kept != slice(None):         # copies: a view would keep the full-rate chunk alive
         raw = {k: v[kept].copy() for k, v in raw.items()}
         time = time[kept]
     x, defl = raw["x"], raw["defl"]
-    C, D = model.C, model.D
-    if C.shape == (x.shape[1],) * 2 and np.array_equal(C, np.eye(x.shape[1])) and \
-            not np.any(D):
+    if y_is_x is None:
+        y_is_x = _outputs_are_states(model)
+    if y_is_x:
         y = x                                          # y = x: share the array
     else:
-        y = x @ C.T + (defl * case.failure.effectiveness) @ D.T
-    arrays = {k: np.ascontiguousarray(v) for k, v in
-              (("x", x), ("y", y), ("pilot", raw["pilot"]), ("fb", raw["fb"]),
-               ("demand", raw["demand"]), ("defl", defl))}
-    for a in arrays.values():
+        y = x @ model.C.T + (defl * case.failure.effectiveness) @ model.D.T
+    arrays = [np.ascontiguousarray(v) for v in
+              (x, y, raw["pilot"], raw["fb"], raw["demand"], defl)]
+    for a in arrays:
         a.setflags(write=False)
     t = time.copy() if own_time else time
     t.setflags(write=False)
-    return SimulationResult(
-        label=case.label, model=model.name, time=t, states=arrays["x"], outputs=arrays["y"],
-        pilot_deg=arrays["pilot"], feedback_deg=arrays["fb"], demand_deg=arrays["demand"],
-        deflection_deg=arrays["defl"], state_names=tuple(model.states),
-        output_names=tuple(model.outputs), surfaces=tuple(model.surfaces),
-        failure=case.failure, H=case.H, limit_use=use, dt=dt)
+    xs, ys, pilot, fb, demand, deflection = arrays
+    # SimulationResult(...) without the setattr per field of its frozen __init__
+    return _frozen(SimulationResult, {
+        "label": case.label, "model": model.name, "time": t, "states": xs, "outputs": ys,
+        "pilot_deg": pilot, "feedback_deg": fb, "demand_deg": demand,
+        "deflection_deg": deflection, "state_names": tuple(model.states),
+        "output_names": tuple(model.outputs), "surfaces": tuple(model.surfaces),
+        "failure": case.failure, "H": case.H, "limit_use": use, "dt": dt})
 
 
 #: Working memory of one chunk of scenarios in :func:`simulate_many`.
