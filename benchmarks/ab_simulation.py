@@ -15,8 +15,9 @@ Run from the checkout (not part of ``python -m benchmarks``; it takes a few minu
     python benchmarks/ab_simulation.py --rounds 5 --count 1000
     python benchmarks/ab_simulation.py --a /path/to/other/src --b src
 
-Source A defaults to the ``main`` branch's ``src`` (exported with ``git archive`` to a
-temporary directory), B to this checkout's ``src``.
+Source A defaults to the ``main`` branch's ``src`` (``--a-rev REV``: another revision's;
+exported with ``git archive`` to a temporary directory), B to this checkout's ``src``
+(uncommitted changes included).
 """
 
 from __future__ import annotations
@@ -73,12 +74,13 @@ print(json.dumps(out))
 """
 
 
-def _export_main(tmp: str) -> str:
-    """``main``'s ``src`` as files in ``tmp`` (git archive: the committed tree)."""
+def _export(rev: str, tmp: str) -> str:
+    """The ``src`` of git revision ``rev`` as files in ``tmp`` (git archive: the committed
+    tree)."""
     root = HERE.parent
-    tar = Path(tmp) / "main.tar"
+    tar = Path(tmp) / "a.tar"
     with open(tar, "wb") as f:
-        subprocess.run(["git", "-C", str(root), "archive", "main", "src"], stdout=f, check=True)
+        subprocess.run(["git", "-C", str(root), "archive", rev, "src"], stdout=f, check=True)
     with tarfile.open(tar) as t:
         t.extractall(tmp, filter="data")
     return str(Path(tmp) / "src")
@@ -90,7 +92,8 @@ def _spread(v: list[float]) -> str:
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
-    ap.add_argument("--a", help="source A (default: the main branch's src)")
+    ap.add_argument("--a", help="source A, a directory (default: --a-rev's src)")
+    ap.add_argument("--a-rev", default="main", help="git revision whose src is A (default main)")
     ap.add_argument("--b", default=str(HERE.parent / "src"), help="source B (default: ./src)")
     ap.add_argument("--rounds", type=int, default=5)
     ap.add_argument("--inner", type=int, default=3,
@@ -102,7 +105,7 @@ def main() -> None:
     args = ap.parse_args()
     variants = {k: VARIANTS[k] for k in (args.only or VARIANTS)}
     with tempfile.TemporaryDirectory() as tmp:
-        srcs = {"A": os.path.abspath(args.a) if args.a else _export_main(tmp),
+        srcs = {"A": os.path.abspath(args.a) if args.a else _export(args.a_rev, tmp),
                 "B": os.path.abspath(args.b)}
         env = dict(os.environ, OPENBLAS_NUM_THREADS="1", PYTHONPATH="")
         samples: dict[str, dict[str, list[float]]] = {"A": {}, "B": {}}
@@ -117,7 +120,7 @@ def main() -> None:
                 for k, v in json.loads(res.stdout).items():
                     samples[who].setdefault(k, []).extend(v)
             print(f"round {r + 1}/{args.rounds} done", file=sys.stderr)
-    print(f"A = {srcs['A'] if args.a else 'main'}   B = {srcs['B']}")
+    print(f"A = {srcs['A'] if args.a else args.a_rev}   B = {srcs['B']}")
     print(f"{args.count} scenarios x 60 s, {args.rounds} rounds x {args.inner}: median "
           "[min-max] seconds; ratio = separate / batch (medians)")
     for v in variants:

@@ -1088,7 +1088,11 @@ def _run_open(model: Aircraft, plant: _Plant, cases: list[_Case], time: np.ndarr
         ids = cid[r0:r1]
         hruns.append((HT, r0, r1, slice(int(ids[0]), int(ids[0]) + len(ids))
                       if np.array_equal(ids, np.arange(ids[0], ids[0] + len(ids))) else ids))
-    Pb = np.empty((T, U, n))
+    # the pilots of up to 8 blocks at a time (1/8 of the budget at most): the command's
+    # array operations cost less per sample on longer spans (elementwise: the same values)
+    TP = T * int(max(1, min(8, (SIM_CHUNK_BYTES // 8) // (8 * n * U * T))))
+    Pb = np.empty((min(TP, N), U, n))
+    p0, p1 = 0, 0                                 # the span of time steps Pb holds
     # the kept states (and deflections, when not derived) gather in a scenario-major
     # stage (1/32 of the budget, at least a block: small enough to stay in cache beside
     # the block — a quarter of the budget, 16 MiB, was slower, 0.71 against 0.60 s CPU
@@ -1138,10 +1142,12 @@ def _run_open(model: Aircraft, plant: _Plant, cases: list[_Case], time: np.ndarr
     for t0 in range(0, N, T):
         Tb = min(T, N - t0)
         D, W, Z = Db[:Tb], Wb[:Tb], Zb[:Tb]
-        tb = time[t0:t0 + Tb]
         i0, i1 = np.searchsorted(kidx, (t0, t0 + Tb))
         rows: Any = slice(None) if every is None else kidx[i0:i1] - t0
-        Pu = distinct.evaluate(tb, out=Pb[:Tb])
+        if t0 >= p1:
+            p0, p1 = t0, min(N, t0 + TP)
+            distinct.evaluate(time[p0:p1], out=Pb[:p1 - p0])
+        Pu = Pb[t0 - p0:t0 - p0 + Tb]
         for HT, r0, r1, ids in hruns:
             src_ = Pu[:, ids]
             if HT is None:
@@ -1204,8 +1210,9 @@ def _run_open(model: Aircraft, plant: _Plant, cases: list[_Case], time: np.ndarr
     # same formulas as the blocks' _CommandBatch, elementwise) and shared (read-only) by
     # its scenarios; the kept demand H u of each distinct (H, command), one product over
     # the kept rows (row by row the blocks' product: bit-identical to main's staged copies
-    # on 1900 benchmark runs), and for H = I the pilot history itself
-    Kc = [cases[first[u]].command.evaluate(tk, surfaces) for u in range(U)]
+    # on 1900 benchmark runs), and for H = I the pilot history itself.  The runs are
+    # finished command by command (then by H), each pilot evaluated just before its runs
+    # read it: it is read from cache, not from memory (a batch's pilots exceed the cache)
     Kd: dict[tuple[int, int], np.ndarray] = {}
     hts: list[np.ndarray | None] = []                # Hᵀ per scenario (None: H = I)
     for HT, r0, r1, _ in hruns:
@@ -1215,14 +1222,16 @@ def _run_open(model: Aircraft, plant: _Plant, cases: list[_Case], time: np.ndarr
                                     (tally.dmin >= lo).all(axis=1)).tolist()
     y_is_x = _outputs_are_states(model)
     out: list[SimulationResult] = [None] * S  # type: ignore[list-item]  # every slot is filled below
-    for s, (c, u, h) in enumerate(zip(cases, cid.tolist(), hid.tolist(), strict=True)):
-        pil, HT = Kc[u], hts[s]
-        if HT is None:
-            dem = pil
-        else:
-            dem = Kd.get((h, u))
-            if dem is None:
-                dem = Kd[h, u] = pil @ HT
+    cids, hids = cid.tolist(), hid.tolist()
+    pil: np.ndarray = np.empty((0, n))
+    pil_u = -1
+    for s in np.lexsort((hid, cid)).tolist():        # by command, then by H
+        c, u, h, HT = cases[s], cids[s], hids[s], hts[s]
+        if u != pil_u:                               # each distinct command once
+            pil, pil_u = cases[first[u]].command.evaluate(tk, surfaces), u
+        dem: np.ndarray | None = pil if HT is None else Kd.get((h, u))
+        if dem is None:
+            dem = Kd[h, u] = pil @ HT
         if Kw is not None:
             kw = Kw[s]
         elif inside[s]:
