@@ -1094,14 +1094,12 @@ def _run_open(model: Aircraft, plant: _Plant, cases: list[_Case], time: np.ndarr
     Pb = np.empty((min(TP, N), U, n))
     p0, p1 = 0, 0                                 # the span of time steps Pb holds
     # the kept states (and deflections, when not derived) gather in a scenario-major
-    # stage (1/32 of the budget, at least a block: small enough to stay in cache beside
-    # the block — a quarter of the budget, 16 MiB, was slower, 0.71 against 0.60 s CPU
-    # for 1000 runs × 60 s on a loaded machine): each block goes in with one
+    # stage (a quarter of the budget, at least a block): each block goes in with one
     # transposing copy per history (read from the cache-sized block, written in order),
     # and a full stage goes to the per-scenario arrays as one contiguous copy per
     # scenario and history.  The pilot and the demand are not staged: they do not depend
     # on the state, and are sampled at the kept times at the end (see below).
-    cap = int(max(T, min(nk, (SIM_CHUNK_BYTES // 32) //
+    cap = int(max(T, min(nk, (SIM_CHUNK_BYTES // 4) //
                          (8 * S * (m + (Kw is not None) * n)))))
     Sx = np.empty((S, cap, m))
     Sw = None if Kw is None else np.empty((S, cap, n))
