@@ -971,7 +971,8 @@ class _Tally:
                                     b[2].tolist(), strict=True):
                 periods.setdefault((s, j), []).append(
                     (float(time[ka]), float(min(time[kb - 1] + dt, t_end)), side))
-        # Python floats of every number at once (tolist: the values float() gives)
+        # Python floats of every number at once (tolist: the values float() gives); the
+        # times are counts × dt >= 0, so a zero is +0.0 = round(0.0, 12) (most are zero)
         lo_, hi_ = lo.tolist(), hi.tolist()
         on_, rate_, ratio_, peak_, max_, min_ = (
             a.tolist() for a in (on_time, rate_time, peak_ratio, peak_demand, dmax, dmin))
@@ -981,9 +982,9 @@ class _Tally:
             for j, name in enumerate(surfaces):
                 row.append(_frozen(LimitUse, {
                     "surface": name, "lower_deg": lo_[j], "upper_deg": hi_[j],
-                    "time_on_limit_s": round(on_[s][j], 12),
+                    "time_on_limit_s": round(on_[s][j], 12) if on_[s][j] else 0.0,
                     "intervals": tuple(sorted(periods.get((s, j), ()))),
-                    "time_rate_limited_s": round(rate_[s][j], 12),
+                    "time_rate_limited_s": round(rate_[s][j], 12) if rate_[s][j] else 0.0,
                     "peak_ratio": ratio_[s][j], "peak_demand_deg": peak_[s][j],
                     "max_demand_deg": max_[s][j], "min_demand_deg": min_[s][j]}))
             out.append(tuple(row))
