@@ -11,7 +11,9 @@ Cases (paper 1's airliner: 8 states, 8 surfaces; 60 s at 100 Hz = 6001 samples):
 4. Scaling in the number of scenarios (failures × laws × commands, all distinct):
    ``simulate_many`` against the same scenarios as separate ``simulate`` calls that keep
    the same things — all time histories, every 10th sample (``every=10``), or the limit
-   use and the final state (``keep="summary"``) — measured back to back.
+   use and the final state (``keep="summary"``) — measured back to back; at the largest
+   count interleaved (ours, theirs, ours, … five times), wall and CPU time from the same
+   calls, so that a change of the machine's load hits both alike.
 5. Scaling in the run length (100 scenarios, ``keep="summary"``): memory stays bounded.
 
 Run: ``python benchmarks/bench_simulation.py`` (or ``python -m benchmarks --only simulation``).
@@ -25,7 +27,10 @@ except ImportError:
     import _harness as H
 
 import dataclasses  # noqa: E402
+import statistics  # noqa: E402
 import time  # noqa: E402
+from collections.abc import Callable  # noqa: E402
+from typing import Any  # noqa: E402
 
 import control  # noqa: E402
 import numpy as np  # noqa: E402
@@ -79,6 +84,27 @@ def separate(ac: Aircraft, runs: list[Scenario], t_final: float, keep: str = "al
     return out
 
 
+def _interleaved(a: Callable[[], object], b: Callable[[], object], *, repeat: int
+                 ) -> tuple[tuple[H.Stats, H.Stats], tuple[H.Stats, H.Stats]]:
+    """``((wall a, wall b), (cpu a, cpu b))`` of ``repeat`` calls of each, alternating
+    ``a, b, a, b, …`` (no warm-up call: at this size a call is its own warm-up), each call
+    timed by both clocks."""
+    samples: dict[tuple[int, int], list[float]] = {(i, k): [] for i in (0, 1) for k in (0, 1)}
+    for _ in range(max(1, repeat)):
+        for i, fn in enumerate((a, b)):
+            w0, c0 = time.perf_counter(), time.process_time()
+            fn()
+            w1, c1 = time.perf_counter(), time.process_time()
+            samples[i, 0].append(w1 - w0)
+            samples[i, 1].append(c1 - c0)
+
+    def stats(v: list[float]) -> H.Stats:
+        return H.Stats(min(v), statistics.median(v), max(v), len(v))
+
+    return ((stats(samples[0, 0]), stats(samples[1, 0])),
+            (stats(samples[0, 1]), stats(samples[1, 1])))
+
+
 def main() -> None:
     rep = 3 if H.QUICK else 5
     ac = aeroftc.airliner()
@@ -128,24 +154,28 @@ def main() -> None:
         runs = scenario_list(c)
         r = 3 if c >= 1000 else rep
         for v, kw in variants.items():
-            # ours and the separate calls back to back, each keeping the same things
-            times[v].append(H.measure(lambda runs=runs, kw=kw: aeroftc.simulate_many(
-                ac, runs, t_final=60.0, **kw), repeat=r, warmup=c < 1000))
-            base[v].append(H.measure(lambda runs=runs, kw=kw: separate(ac, runs, 60.0, **kw),
-                                     repeat=r, warmup=c < 1000))
-            mems[v].append(H.peak_memory(lambda runs=runs, kw=kw: aeroftc.simulate_many(
-                ac, runs, t_final=60.0, **kw)))
+            def ours(runs: list[Scenario] = runs, kw: dict[str, Any] = kw) -> object:
+                return aeroftc.simulate_many(ac, runs, t_final=60.0, **kw)
+
+            def theirs(runs: list[Scenario] = runs, kw: dict[str, Any] = kw) -> object:
+                return separate(ac, runs, 60.0, **kw)
+
+            if c != counts[-1]:
+                # ours and the separate calls back to back, each keeping the same things
+                times[v].append(H.measure(ours, repeat=r))
+                base[v].append(H.measure(theirs, repeat=r))
+            else:
+                # interleaved (ours, theirs, ours, …): a change of the machine's load hits
+                # both alike; wall time and CPU time (user + system, which a loaded machine
+                # inflates less) from the same calls
+                (wall, wall_sep), (cpu, cpu_sep) = _interleaved(ours, theirs, repeat=rep)
+                times[v].append(wall)
+                base[v].append(wall_sep)
+            mems[v].append(H.peak_memory(ours))
             if c == counts[-1]:
                 H.record("simulation", f"{c} scenarios x 60 s, {v}", times[v][-1], base[v][-1],
                          baseline_name=f"{c} separate simulate calls (same kept)",
                          memory=mems[v][-1])
-                # the same pair in CPU time (user + system), which a loaded machine inflates
-                # less than wall time; back to back again
-                cpu = H.measure(lambda runs=runs, kw=kw: aeroftc.simulate_many(
-                    ac, runs, t_final=60.0, **kw), repeat=r, warmup=False,
-                    clock=time.process_time)
-                cpu_sep = H.measure(lambda runs=runs, kw=kw: separate(ac, runs, 60.0, **kw),
-                                    repeat=r, warmup=False, clock=time.process_time)
                 H.record("simulation", f"{c} scenarios x 60 s, {v}, CPU time", cpu, cpu_sep,
                          baseline_name=f"{c} separate simulate calls (same kept)")
     for v in variants:
