@@ -393,3 +393,30 @@ def test_results_built_without_init_are_the_constructed_ones() -> None:
         assert list(vars(res)) == list(vars(ref)) == fields
         assert repr(res) == repr(ref)
         assert dataclasses.replace(res, label="x").states is res.states
+
+
+@pytest.mark.parametrize("model", ["plain", "lagged"])
+def test_in_place_blas_step_equals_numpy_product_and_add(model: str,
+                                                          monkeypatch: pytest.MonkeyPatch) -> None:
+    """The batch's step ``z_{k+1} = z_k Φᵀ + Γ w_k`` by one in-place BLAS call (scipy's
+    dgemm, β = 1, on the transposed views) gives the numpy product-and-add's states, and
+    the states of an independent recursion to 1e-12."""
+    ac = AC if model == "plain" else _lagged()
+    runs = _random_runs(np.random.default_rng(11), 3 * sim._STEPWISE_FROM, closed=False)
+    runs = [aeroftc.Scenario(r.command, failed="stabilizer", law=r.law, x0=r.x0,
+                             label=r.label) for r in runs]     # one group: the batched steps
+    assert sim._gemm_in_place() is not None
+    blas = aeroftc.simulate_many(ac, runs, t_final=2.0)
+    monkeypatch.setattr(sim, "_GEMM", [None])
+    plain = aeroftc.simulate_many(ac, runs, t_final=2.0)
+    plant = sim._plant(ac, aeroftc.parse_failures("stabilizer", ac.surfaces).effectiveness,
+                       0.01)
+    for a, b in zip(blas, plain, strict=True):
+        np.testing.assert_array_equal(a.states, b.states)
+        np.testing.assert_array_equal(a.deflection_deg, b.deflection_deg)
+        if model == "plain":                # ideal actuators: w is the deflection
+            z = a.states[0].copy()
+            for k in range(a.time.size - 1):
+                z = plant.Phi @ z + plant.Gam @ a.deflection_deg[k]
+                scale = max(1.0, float(np.abs(a.states).max()))
+                assert np.abs(z - a.states[k + 1]).max() <= 1e-12 * scale

@@ -1016,6 +1016,24 @@ def _open_bytes_per_step(n: int, nz: int) -> int:
     return 8 * (8 * n + nz) + 8 * n
 
 
+_GEMM: list[Any] = []
+
+
+def _gemm_in_place() -> Any:
+    """scipy's BLAS ``dgemm`` when it updates a Fortran-ordered ``c`` in place
+    (``overwrite_c=1``; checked once on a small case against numpy), else None."""
+    if not _GEMM:
+        from scipy.linalg.blas import dgemm
+
+        rng = np.random.default_rng(0)
+        a, b, c = rng.standard_normal((3, 3)), rng.standard_normal((5, 3)), np.ones((5, 3))
+        want = c + b @ a.T
+        out = dgemm(1.0, np.asfortranarray(a), b.T, 1.0, c.T, overwrite_c=1)
+        ok = np.shares_memory(out, c) and np.allclose(c, want, rtol=1e-13, atol=1e-13)
+        _GEMM.append(dgemm if ok else None)
+    return _GEMM[0]
+
+
 def _transpose_rows(dst: np.ndarray, src: np.ndarray) -> None:
     """``dst[:] = src.transpose(1, 0, 2)`` for float arrays whose last axis is contiguous,
     each row of the last axis moved as one item of its bytes (a void scalar): numpy's
@@ -1118,6 +1136,11 @@ def _run_open(model: Aircraft, plant: _Plant, cases: list[_Case], time: np.ndarr
     z = np.zeros((S, nz))
     z[:, :m] = np.stack([c.x0 for c in cases])
     PhiT, GamT = np.ascontiguousarray(plant.Phi.T), np.ascontiguousarray(plant.Gam.T)
+    # the step z_{k+1} = z_k Φᵀ + (Γ w_k) as one BLAS call with β = 1 on the transposed
+    # (Fortran-ordered) views, in place: one call per step instead of a product and an add
+    # (2.4 against 3.9 µs for 240 runs of 8 states); None: numpy's product and add
+    gemm = _gemm_in_place()
+    PhiF = np.asfortranarray(plant.Phi)
     stepwise = S >= _STEPWISE_FROM
     Db, Wb = np.empty((T, S, n)), np.empty((T, S, n))
     Zb = np.empty((T, S, nz))
@@ -1180,9 +1203,13 @@ def _run_open(model: Aircraft, plant: _Plant, cases: list[_Case], time: np.ndarr
         if stepwise:                            # the whole batch, one product per step
             if Tb > 1:
                 mm(W[:Tb - 1].reshape(-1, n), GamT, out=Z[1:].reshape(-1, nz))
-            for k in range(Tb - 1):
-                mm(Z[k], PhiT, out=tmp)
-                add(Z[k + 1], tmp, out=Z[k + 1])
+            if gemm is not None:                # z_{k+1}ᵀ += Φ z_kᵀ, in place
+                for k in range(Tb - 1):
+                    gemm(1.0, PhiF, Z[k].T, 1.0, Z[k + 1].T, overwrite_c=1)
+            else:
+                for k in range(Tb - 1):
+                    mm(Z[k], PhiT, out=tmp)
+                    add(Z[k + 1], tmp, out=Z[k + 1])
         else:
             _propagate(plant.Phi, plant.Gam, Z.transpose(1, 0, 2), W.transpose(1, 0, 2))
         if t0 + Tb < N:
