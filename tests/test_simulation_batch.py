@@ -365,10 +365,10 @@ def test_kept_pilot_demand_and_deflection_of_the_open_loop_engine(every: int) ->
 
 
 def test_results_built_without_init_are_the_constructed_ones() -> None:
-    """The batch builds its LimitUse and SimulationResult without the frozen ``__init__``
-    (sim._frozen): each one equals the instance the constructor builds from its fields —
-    the same ``__dict__`` in the same order, hash, repr, pickle — and neither class has a
-    ``__post_init__`` to skip."""
+    """The batch builds its SimulationResults without the frozen ``__init__`` (sim._frozen):
+    each has the fields, in order, and the repr of the instance the constructor builds
+    from them, and the class has no ``__post_init__`` to skip; its LimitUse records equal,
+    hash, repr and pickle as the constructed ones."""
     import dataclasses
     import pickle
 

@@ -980,13 +980,13 @@ class _Tally:
         for s in range(S):
             row = []
             for j, name in enumerate(surfaces):
-                row.append(_frozen(LimitUse, {
-                    "surface": name, "lower_deg": lo_[j], "upper_deg": hi_[j],
-                    "time_on_limit_s": round(on_[s][j], 12) if on_[s][j] else 0.0,
-                    "intervals": tuple(sorted(periods.get((s, j), ()))),
-                    "time_rate_limited_s": round(rate_[s][j], 12) if rate_[s][j] else 0.0,
-                    "peak_ratio": ratio_[s][j], "peak_demand_deg": peak_[s][j],
-                    "max_demand_deg": max_[s][j], "min_demand_deg": min_[s][j]}))
+                row.append(LimitUse(
+                    surface=name, lower_deg=lo_[j], upper_deg=hi_[j],
+                    time_on_limit_s=round(on_[s][j], 12) if on_[s][j] else 0.0,
+                    intervals=tuple(sorted(periods.get((s, j), ()))),
+                    time_rate_limited_s=round(rate_[s][j], 12) if rate_[s][j] else 0.0,
+                    peak_ratio=ratio_[s][j], peak_demand_deg=peak_[s][j],
+                    max_demand_deg=max_[s][j], min_demand_deg=min_[s][j]))
             out.append(tuple(row))
         return out
 
@@ -995,7 +995,9 @@ def _frozen(cls: type[_R], fields: dict[str, Any]) -> _R:
     """``cls(**fields)`` for a frozen dataclass without ``__post_init__``, given every field
     in declaration order: the same instance (the same ``__dict__``, hence equality, hash,
     repr, pickling), without the ``object.__setattr__`` per field of the frozen
-    ``__init__`` (1.8 against 0.3 µs; a batch of 1000 runs builds 8000 LimitUse)."""
+    ``__init__`` (for SimulationResult's 16 fields about 3 µs less).  Its ``__dict__`` is a
+    real dict, about 170 bytes more than CPython's inline attribute values: used for the
+    one result per run, not for the eight LimitUse records."""
     obj = object.__new__(cls)
     obj.__dict__.update(fields)
     return obj
@@ -1107,19 +1109,22 @@ def _run_open(model: Aircraft, plant: _Plant, cases: list[_Case], time: np.ndarr
         ids = cid[r0:r1]
         hruns.append((HT, r0, r1, slice(int(ids[0]), int(ids[0]) + len(ids))
                       if np.array_equal(ids, np.arange(ids[0], ids[0] + len(ids))) else ids))
-    # the pilots of up to 8 blocks at a time (1/8 of the budget at most): the command's
-    # array operations cost less per sample on longer spans (elementwise: the same values)
-    TP = T * int(max(1, min(8, (SIM_CHUNK_BYTES // 8) // (8 * n * U * T))))
+    # the pilots of up to 8 blocks at a time, in no more room than one block's demands
+    # (U distinct commands of S runs): the command's array operations cost less per sample
+    # on longer spans (elementwise: the same values)
+    TP = T * int(max(1, min(8, S // U)))
     Pb = np.empty((min(TP, N), U, n))
     p0, p1 = 0, 0                                 # the span of time steps Pb holds
     # the kept states (and deflections, when not derived) gather in a scenario-major
-    # stage (a quarter of the budget, at least a block): each block goes in with one
+    # stage (a quarter of the budget, at least the samples one block keeps — one for
+    # keep="summary"): each block goes in with one
     # transposing copy per history (read from the cache-sized block, written in order),
     # and a full stage goes to the per-scenario arrays as one contiguous copy per
     # scenario and history.  The pilot and the demand are not staged: they do not depend
     # on the state, and are sampled at the kept times at the end (see below).
-    cap = int(max(T, min(nk, (SIM_CHUNK_BYTES // 4) //
-                         (8 * S * (m + (Kw is not None) * n)))))
+    per_block = int(np.diff(np.searchsorted(kidx, [*range(0, N, T), N])).max())
+    cap = int(max(per_block, min(nk, (SIM_CHUNK_BYTES // 4) //
+                                 (8 * S * (m + (Kw is not None) * n)))))
     Sx = np.empty((S, cap, m))
     Sw = None if Kw is None else np.empty((S, cap, n))
     staged, done = 0, 0                           # rows in the stage; kept rows written
@@ -1228,6 +1233,12 @@ def _run_open(model: Aircraft, plant: _Plant, cases: list[_Case], time: np.ndarr
                     Sw[:, f, li] = Z[rows, :, m:].transpose(1, 0, 2)
             staged += kr
     flush()
+    # the block buffers and the stage (and every view of them) go before the results are
+    # finished: the peak is then the results and the bookkeeping, not the working set too
+    del Db, Wb, Zb, Pb, D, W, Z, W2, D2, Pu, src_, hit
+    if step_room is not None:
+        del posb, hitb, pos, Wv, Pv, wk
+    Sx, Sw = np.empty((S, 0, m)), None
     uses = tally.uses(time, surfaces, dt)
     fb = np.zeros((nk, n))
     tk = time[kept].copy()                         # one read-only grid for the batch
