@@ -255,14 +255,20 @@ def _brute_limit_use(time: np.ndarray, demand: np.ndarray, rate_hit: np.ndarray,
     return out
 
 
+@pytest.mark.parametrize("limits", ["airliner", "not holding 0"])
 @pytest.mark.parametrize("block", [1, 2, 7, 50])
-def test_tally_in_blocks_equals_a_plain_loop(block: int) -> None:
-    """The limit bookkeeping fed in time blocks (edges carried across, sparse change search)
-    gives the periods, times and extremes of a plain loop over every sample."""
+def test_tally_in_blocks_equals_a_plain_loop(block: int, limits: str) -> None:
+    """The limit bookkeeping fed in time blocks (edges carried across, sparse change search,
+    masks only for the columns whose block extremes leave the limits) gives the periods,
+    times and extremes of a plain loop over every sample — also for limits that do not
+    hold 0 (every demand then counts as beyond, on the side of the 0)."""
     rng = np.random.default_rng(block)
     S, N, n, dt = 5, 61, 8, 0.1
     time = np.arange(N) * dt
-    lo, hi = (np.asarray(v, float) for v in AC.limits_deg)
+    lo, hi = (np.asarray(v, float).copy() for v in AC.limits_deg)
+    if limits != "airliner":
+        lo[2], hi[2] = 1.5, 10.0               # above 0
+        lo[5], hi[5] = -20.0, -0.5             # below 0
     # piecewise-constant demands that cross the limits, touch them and sit on them
     levels = rng.choice([-30.0, -1.0, 0.0, 2.0, 30.0], size=(S, 12, n))
     demand = np.repeat(levels, 6, axis=1)[:, :N]
@@ -356,3 +362,61 @@ def test_kept_pilot_demand_and_deflection_of_the_open_loop_engine(every: int) ->
         for a in (res.time, res.states, res.pilot_deg, res.demand_deg, res.deflection_deg):
             assert not a.flags.writeable
     assert shared >= 3 and beyond >= 3
+
+
+def test_results_built_without_init_are_the_constructed_ones() -> None:
+    """The batch builds its SimulationResults without the frozen ``__init__`` (sim._frozen):
+    each has the fields, in order, and the repr of the instance the constructor builds
+    from them, and the class has no ``__post_init__`` to skip; its LimitUse records equal,
+    hash, repr and pickle as the constructed ones."""
+    import dataclasses
+    import pickle
+
+    assert not hasattr(aeroftc.LimitUse, "__post_init__")
+    batch = aeroftc.simulate_many(AC, _runs(), t_final=3.0)
+    names = [f.name for f in dataclasses.fields(aeroftc.LimitUse)]
+    seen = 0
+    for res in batch:
+        for u in res.limit_use:
+            ref = aeroftc.LimitUse(**{k: getattr(u, k) for k in names})
+            assert list(vars(u)) == list(vars(ref)) == names
+            assert u == ref and hash(u) == hash(ref) and repr(u) == repr(ref)
+            assert pickle.loads(pickle.dumps(u)) == ref
+            assert all(type(getattr(u, k)) is type(getattr(ref, k)) for k in names)
+            seen += bool(u.intervals)
+    assert seen >= 2
+    # the results likewise (SimulationResult compares by identity: compare the fields)
+    fields = [f.name for f in dataclasses.fields(aeroftc.SimulationResult)]
+    assert not hasattr(aeroftc.SimulationResult, "__post_init__")
+    for res in batch:
+        ref = aeroftc.SimulationResult(**{k: getattr(res, k) for k in fields})
+        assert list(vars(res)) == list(vars(ref)) == fields
+        assert repr(res) == repr(ref)
+        assert dataclasses.replace(res, label="x").states is res.states
+
+
+@pytest.mark.parametrize("model", ["plain", "lagged"])
+def test_in_place_blas_step_equals_numpy_product_and_add(model: str,
+                                                          monkeypatch: pytest.MonkeyPatch) -> None:
+    """The batch's step ``z_{k+1} = z_k Φᵀ + Γ w_k`` by one in-place BLAS call (scipy's
+    dgemm, β = 1, on the transposed views) gives the numpy product-and-add's states, and
+    the states of an independent recursion to 1e-12."""
+    ac = AC if model == "plain" else _lagged()
+    runs = _random_runs(np.random.default_rng(11), 3 * sim._STEPWISE_FROM, closed=False)
+    runs = [aeroftc.Scenario(r.command, failed="stabilizer", law=r.law, x0=r.x0,
+                             label=r.label) for r in runs]     # one group: the batched steps
+    assert sim._gemm_in_place() is not None
+    blas = aeroftc.simulate_many(ac, runs, t_final=2.0)
+    monkeypatch.setattr(sim, "_GEMM", [None])
+    plain = aeroftc.simulate_many(ac, runs, t_final=2.0)
+    plant = sim._plant(ac, aeroftc.parse_failures("stabilizer", ac.surfaces).effectiveness,
+                       0.01)
+    for a, b in zip(blas, plain, strict=True):
+        np.testing.assert_array_equal(a.states, b.states)
+        np.testing.assert_array_equal(a.deflection_deg, b.deflection_deg)
+        if model == "plain":                # ideal actuators: w is the deflection
+            z = a.states[0].copy()
+            for k in range(a.time.size - 1):
+                z = plant.Phi @ z + plant.Gam @ a.deflection_deg[k]
+                scale = max(1.0, float(np.abs(a.states).max()))
+                assert np.abs(z - a.states[k + 1]).max() <= 1e-12 * scale

@@ -49,7 +49,7 @@ from collections import OrderedDict
 from collections.abc import Callable, Iterable, Iterator, Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING, Any, TypeVar
 
 import numpy as np
 import scipy.linalg
@@ -89,6 +89,8 @@ __all__ = [
     "simulation_memory",
     "DEFAULT_DT",
 ]
+
+_R = TypeVar("_R")
 
 #: Default step (s): 100 Hz, a usual flight-control computer rate.
 DEFAULT_DT = 0.01
@@ -883,23 +885,44 @@ class _Tally:
         self.starts: dict[str, list[np.ndarray]] = {"upper": [], "lower": []}
         self.ends: dict[str, list[np.ndarray]] = {"upper": [], "lower": []}
         self.t0 = 0
+        self.top, self.bottom, self.zero_hi, self.zero_lo = _bounds(lo, hi)
 
     def add(self, demand: np.ndarray, rate_hit: np.ndarray | None) -> None:
         T = demand.shape[0]
         t0, self.t0 = self.t0, self.t0 + T
         # sample k holds over [t_k, t_k + dt); the last sample (t_final) closes the run
         cnt = T if t0 + T < self.N else T - 1
-        over, under = _outside(demand, self.lo, self.hi)             # (T, S, n)
         u8 = np.uint8
+        if cnt > 0 and rate_hit is not None:
+            self.n_rate += np.add.reduce(rate_hit[:cnt].view(u8), axis=0, dtype=np.int32)
+        bmax, bmin = demand.max(axis=0), demand.min(axis=0)          # (S, n)
+        np.maximum(self.dmax, bmax, out=self.dmax)
+        np.minimum(self.dmin, bmin, out=self.dmin)
+        # the masks of _outside are needed only for the columns (run, surface) whose block
+        # extremes lie beyond a limit (a NaN extreme too: ~(x <= top)) or that were beyond
+        # at the end of the last block (a period may end here); every other column is
+        # inside throughout: nothing to count, no edge.  The same comparisons, on fewer
+        # columns (a few per cent of them in a typical batch)
+        zero_hi, zero_lo = self.zero_hi, self.zero_lo
+        up, down = self.prev["upper"], self.prev["lower"]
+        live = ~(bmax <= self.top) | ~(bmin >= self.bottom) | up | down
+        if zero_lo.any() or zero_hi.any():
+            live |= zero_lo | zero_hi
+        s_idx, j_idx = np.nonzero(live)
+        if not s_idx.size:
+            return
+        sub = demand[:, s_idx, j_idx]                                 # (T, columns)
+        over, under = ~(sub <= self.top[j_idx]), ~(sub >= self.bottom[j_idx])
+        if zero_lo.any():
+            over |= zero_lo[j_idx]
+        if zero_hi.any():
+            under |= zero_hi[j_idx]
         if cnt > 0:
             on = over[:cnt] | under[:cnt] if under[:cnt].any() else over[:cnt]
-            self.n_on += np.add.reduce(on.view(u8), axis=0, dtype=np.int32)
-            if rate_hit is not None:
-                self.n_rate += np.add.reduce(rate_hit[:cnt].view(u8), axis=0, dtype=np.int32)
-        np.maximum(self.dmax, demand.max(axis=0), out=self.dmax)
-        np.minimum(self.dmin, demand.min(axis=0), out=self.dmin)
+            self.n_on[s_idx, j_idx] += np.add.reduce(on.view(u8), axis=0, dtype=np.int32)
         for side, mask in (("upper", over), ("lower", under)):
-            prev = self.prev[side]
+            prev_all = self.prev[side]
+            prev = prev_all[s_idx, j_idx]
             if not (prev.any() or mask.any()):
                 continue
             # the samples where the mask changes (a period starts where the mask is then
@@ -913,12 +936,13 @@ class _Tally:
             if words.size:
                 at = (words[:, None] * 8 + np.arange(8)).ravel()
                 at = at[buf[at] != 0]
-                k, s, j = np.unravel_index(at, mask.shape)
+                k, c = np.unravel_index(at, mask.shape)
+                s, j = s_idx[c], j_idx[c]
                 begins = mask.reshape(-1)[at]
                 for store, sel in ((self.starts, begins), (self.ends, ~begins)):
                     if sel.any():
                         store[side].append(np.stack([s[sel], j[sel], k[sel] + t0]))
-            self.prev[side] = mask[-1].copy()
+            prev_all[s_idx, j_idx] = mask[-1]             # the other columns stay False
 
     def uses(self, time: np.ndarray, surfaces: Sequence[str], dt: float
              ) -> list[tuple[LimitUse, ...]]:
@@ -947,20 +971,36 @@ class _Tally:
                                     b[2].tolist(), strict=True):
                 periods.setdefault((s, j), []).append(
                     (float(time[ka]), float(min(time[kb - 1] + dt, t_end)), side))
+        # Python floats of every number at once (tolist: the values float() gives); the
+        # times are counts × dt >= 0, so a zero is +0.0 = round(0.0, 12) (most are zero)
+        lo_, hi_ = lo.tolist(), hi.tolist()
+        on_, rate_, ratio_, peak_, max_, min_ = (
+            a.tolist() for a in (on_time, rate_time, peak_ratio, peak_demand, dmax, dmin))
         out = []
         for s in range(S):
             row = []
             for j, name in enumerate(surfaces):
-                intervals = sorted(periods.get((s, j), ()))
                 row.append(LimitUse(
-                    surface=name, lower_deg=float(lo[j]), upper_deg=float(hi[j]),
-                    time_on_limit_s=round(float(on_time[s, j]), 12),
-                    intervals=tuple(intervals),
-                    time_rate_limited_s=round(float(rate_time[s, j]), 12),
-                    peak_ratio=float(peak_ratio[s, j]), peak_demand_deg=float(peak_demand[s, j]),
-                    max_demand_deg=float(dmax[s, j]), min_demand_deg=float(dmin[s, j])))
+                    surface=name, lower_deg=lo_[j], upper_deg=hi_[j],
+                    time_on_limit_s=round(on_[s][j], 12) if on_[s][j] else 0.0,
+                    intervals=tuple(sorted(periods.get((s, j), ()))),
+                    time_rate_limited_s=round(rate_[s][j], 12) if rate_[s][j] else 0.0,
+                    peak_ratio=ratio_[s][j], peak_demand_deg=peak_[s][j],
+                    max_demand_deg=max_[s][j], min_demand_deg=min_[s][j]))
             out.append(tuple(row))
         return out
+
+
+def _frozen(cls: type[_R], fields: dict[str, Any]) -> _R:
+    """``cls(**fields)`` for a frozen dataclass without ``__post_init__``, given every field
+    in declaration order: the same instance (the same ``__dict__``, hence equality, hash,
+    repr, pickling), without the ``object.__setattr__`` per field of the frozen
+    ``__init__`` (for SimulationResult's 16 fields about 3 µs less).  Its ``__dict__`` is a
+    real dict, about 170 bytes more than CPython's inline attribute values: used for the
+    one result per run, not for the eight LimitUse records."""
+    obj = object.__new__(cls)
+    obj.__dict__.update(fields)
+    return obj
 
 
 #: At most this many scenarios advance together in :func:`_run_open`.
@@ -976,6 +1016,24 @@ def _open_bytes_per_step(n: int, nz: int) -> int:
     actuator input, its unclipped copy (rate limits), the state (8 bytes each) and up to
     four temporaries of ``n`` floats; the masks, their edges and temporaries (1 byte each)."""
     return 8 * (8 * n + nz) + 8 * n
+
+
+_GEMM: list[Any] = []
+
+
+def _gemm_in_place() -> Any:
+    """scipy's BLAS ``dgemm`` when it updates a Fortran-ordered ``c`` in place
+    (``overwrite_c=1``; checked once on a small case against numpy), else None."""
+    if not _GEMM:
+        from scipy.linalg.blas import dgemm
+
+        rng = np.random.default_rng(0)
+        a, b, c = rng.standard_normal((3, 3)), rng.standard_normal((5, 3)), np.ones((5, 3))
+        want = c + b @ a.T
+        out = dgemm(1.0, np.asfortranarray(a), b.T, 1.0, c.T, overwrite_c=1)
+        ok = np.shares_memory(out, c) and np.allclose(c, want, rtol=1e-13, atol=1e-13)
+        _GEMM.append(dgemm if ok else None)
+    return _GEMM[0]
 
 
 def _transpose_rows(dst: np.ndarray, src: np.ndarray) -> None:
@@ -1051,15 +1109,22 @@ def _run_open(model: Aircraft, plant: _Plant, cases: list[_Case], time: np.ndarr
         ids = cid[r0:r1]
         hruns.append((HT, r0, r1, slice(int(ids[0]), int(ids[0]) + len(ids))
                       if np.array_equal(ids, np.arange(ids[0], ids[0] + len(ids))) else ids))
-    Pb = np.empty((T, U, n))
+    # the pilots of up to 8 blocks at a time, in no more room than one block's demands
+    # (U distinct commands of S runs): the command's array operations cost less per sample
+    # on longer spans (elementwise: the same values)
+    TP = T * int(max(1, min(8, S // U)))
+    Pb = np.empty((min(TP, N), U, n))
+    p0, p1 = 0, 0                                 # the span of time steps Pb holds
     # the kept states (and deflections, when not derived) gather in a scenario-major
-    # stage (a quarter of the budget, at least a block): each block goes in with one
+    # stage (a quarter of the budget, at least the samples one block keeps — one for
+    # keep="summary"): each block goes in with one
     # transposing copy per history (read from the cache-sized block, written in order),
     # and a full stage goes to the per-scenario arrays as one contiguous copy per
     # scenario and history.  The pilot and the demand are not staged: they do not depend
     # on the state, and are sampled at the kept times at the end (see below).
-    cap = int(max(T, min(nk, (SIM_CHUNK_BYTES // 4) //
-                         (8 * S * (m + (Kw is not None) * n)))))
+    per_block = int(np.diff(np.searchsorted(kidx, [*range(0, N, T), N])).max())
+    cap = int(max(per_block, min(nk, (SIM_CHUNK_BYTES // 4) //
+                                 (8 * S * (m + (Kw is not None) * n)))))
     Sx = np.empty((S, cap, m))
     Sw = None if Kw is None else np.empty((S, cap, n))
     staged, done = 0, 0                           # rows in the stage; kept rows written
@@ -1076,6 +1141,11 @@ def _run_open(model: Aircraft, plant: _Plant, cases: list[_Case], time: np.ndarr
     z = np.zeros((S, nz))
     z[:, :m] = np.stack([c.x0 for c in cases])
     PhiT, GamT = np.ascontiguousarray(plant.Phi.T), np.ascontiguousarray(plant.Gam.T)
+    # the step z_{k+1} = z_k Φᵀ + (Γ w_k) as one BLAS call with β = 1 on the transposed
+    # (Fortran-ordered) views, in place: one call per step instead of a product and an add
+    # (2.4 against 3.9 µs for 240 runs of 8 states); None: numpy's product and add
+    gemm = _gemm_in_place()
+    PhiF = np.asfortranarray(plant.Phi)
     stepwise = S >= _STEPWISE_FROM
     Db, Wb = np.empty((T, S, n)), np.empty((T, S, n))
     Zb = np.empty((T, S, nz))
@@ -1099,10 +1169,12 @@ def _run_open(model: Aircraft, plant: _Plant, cases: list[_Case], time: np.ndarr
     for t0 in range(0, N, T):
         Tb = min(T, N - t0)
         D, W, Z = Db[:Tb], Wb[:Tb], Zb[:Tb]
-        tb = time[t0:t0 + Tb]
         i0, i1 = np.searchsorted(kidx, (t0, t0 + Tb))
         rows: Any = slice(None) if every is None else kidx[i0:i1] - t0
-        Pu = distinct.evaluate(tb, out=Pb[:Tb])
+        if t0 >= p1:
+            p0, p1 = t0, min(N, t0 + TP)
+            distinct.evaluate(time[p0:p1], out=Pb[:p1 - p0])
+        Pu = Pb[t0 - p0:t0 - p0 + Tb]
         for HT, r0, r1, ids in hruns:
             src_ = Pu[:, ids]
             if HT is None:
@@ -1136,9 +1208,13 @@ def _run_open(model: Aircraft, plant: _Plant, cases: list[_Case], time: np.ndarr
         if stepwise:                            # the whole batch, one product per step
             if Tb > 1:
                 mm(W[:Tb - 1].reshape(-1, n), GamT, out=Z[1:].reshape(-1, nz))
-            for k in range(Tb - 1):
-                mm(Z[k], PhiT, out=tmp)
-                add(Z[k + 1], tmp, out=Z[k + 1])
+            if gemm is not None:                # z_{k+1}ᵀ += Φ z_kᵀ, in place
+                for k in range(Tb - 1):
+                    gemm(1.0, PhiF, Z[k].T, 1.0, Z[k + 1].T, overwrite_c=1)
+            else:
+                for k in range(Tb - 1):
+                    mm(Z[k], PhiT, out=tmp)
+                    add(Z[k + 1], tmp, out=Z[k + 1])
         else:
             _propagate(plant.Phi, plant.Gam, Z.transpose(1, 0, 2), W.transpose(1, 0, 2))
         if t0 + Tb < N:
@@ -1157,6 +1233,12 @@ def _run_open(model: Aircraft, plant: _Plant, cases: list[_Case], time: np.ndarr
                     Sw[:, f, li] = Z[rows, :, m:].transpose(1, 0, 2)
             staged += kr
     flush()
+    # the block buffers and the stage (and every view of them) go before the results are
+    # finished: the peak is then the results and the bookkeeping, not the working set too
+    del Db, Wb, Zb, Pb, D, W, Z, W2, D2, Pu, src_, hit
+    if step_room is not None:
+        del posb, hitb, pos, Wv, Pv, wk
+    Sx, Sw = np.empty((S, 0, m)), None
     uses = tally.uses(time, surfaces, dt)
     fb = np.zeros((nk, n))
     tk = time[kept].copy()                         # one read-only grid for the batch
@@ -1165,32 +1247,38 @@ def _run_open(model: Aircraft, plant: _Plant, cases: list[_Case], time: np.ndarr
     # same formulas as the blocks' _CommandBatch, elementwise) and shared (read-only) by
     # its scenarios; the kept demand H u of each distinct (H, command), one product over
     # the kept rows (row by row the blocks' product: bit-identical to main's staged copies
-    # on 1900 benchmark runs), and for H = I the pilot history itself
-    Kc = [cases[first[u]].command.evaluate(tk, surfaces) for u in range(U)]
+    # on 1900 benchmark runs), and for H = I the pilot history itself.  The runs are
+    # finished command by command (then by H), each pilot evaluated just before its runs
+    # read it: it is read from cache, not from memory (a batch's pilots exceed the cache)
     Kd: dict[tuple[int, int], np.ndarray] = {}
     hts: list[np.ndarray | None] = []                # Hᵀ per scenario (None: H = I)
     for HT, r0, r1, _ in hruns:
         hts += [HT] * (r1 - r0)
+    # runs whose demand never left the limits (the clip never acted), all at once
+    inside: list[bool] = np.asarray((tally.dmax <= hi).all(axis=1) &
+                                    (tally.dmin >= lo).all(axis=1)).tolist()
+    y_is_x = _outputs_are_states(model)
     out: list[SimulationResult] = [None] * S  # type: ignore[list-item]  # every slot is filled below
-    for s, c in enumerate(cases):
-        pil, HT = Kc[int(cid[s])], hts[s]
-        if HT is None:
-            dem = pil
-        else:
-            key = (int(hid[s]), int(cid[s]))
-            dem = Kd.get(key)
-            if dem is None:
-                dem = Kd[key] = pil @ HT
+    cids, hids = cid.tolist(), hid.tolist()
+    pil: np.ndarray = np.empty((0, n))
+    pil_u = -1
+    for s in np.lexsort((hid, cid)).tolist():        # by command, then by H
+        c, u, h, HT = cases[s], cids[s], hids[s], hts[s]
+        if u != pil_u:                               # each distinct command once
+            pil, pil_u = cases[first[u]].command.evaluate(tk, surfaces), u
+        dem: np.ndarray | None = pil if HT is None else Kd.get((h, u))
+        if dem is None:
+            dem = Kd[h, u] = pil @ HT
         if Kw is not None:
             kw = Kw[s]
-        elif np.all(tally.dmax[s] <= hi) and np.all(tally.dmin[s] >= lo):
+        elif inside[s]:
             kw = dem                                  # the clip never acted: d itself
         else:                                         # the block's clip, on the kept d
             kw = np.maximum(dem, lo)
             np.minimum(kw, hi, out=kw)
         out[perm[s]] = _finish(model, c, {"x": Kx[s], "pilot": pil, "fb": fb, "demand": dem,
                                           "defl": kw},
-                               tk, dt, slice(None), uses[s], own_time=False)
+                               tk, dt, slice(None), uses[s], own_time=False, y_is_x=y_is_x)
     return out
 
 
@@ -1215,15 +1303,25 @@ def _allocate(case: _Case, u: np.ndarray, n: int) -> np.ndarray:
     return d
 
 
-def _outside(demand: np.ndarray, lo: np.ndarray, hi: np.ndarray,
-             rtol: float = 1e-9) -> tuple[np.ndarray, np.ndarray]:
-    """``(~inside(demand, 0), ~inside(0, demand))`` of :func:`aeroftc.reconfiguration.limit_use`
-    (the same tolerances), without its ratio arithmetic over the whole time history."""
+def _bounds(lo: np.ndarray, hi: np.ndarray, rtol: float = 1e-9
+            ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """``(top, bottom, zero_hi, zero_lo)`` of :func:`_outside`: a demand is beyond the upper
+    limit unless ``d <= top``, below the lower one unless ``d >= bottom``; ``zero_hi``
+    (``zero_lo``) marks an upper (lower) limit that does not hold 0, so that every
+    demand is beyond the other side (the tolerances of
+    :func:`aeroftc.reconfiguration.limit_use`)."""
     fin_hi, fin_lo = np.isfinite(hi), np.isfinite(lo)
     tol_hi = rtol * np.where(fin_hi & (hi != 0), np.abs(hi), 1.0) + 1e-9
     tol_lo = rtol * np.where(fin_lo & (lo != 0), np.abs(lo), 1.0) + 1e-9
     zero_hi, zero_lo = ~(0.0 <= hi + tol_hi), ~(0.0 >= lo - tol_lo)   # limits not holding 0
-    top, bottom = hi + tol_hi, lo - tol_lo
+    return hi + tol_hi, lo - tol_lo, zero_hi, zero_lo
+
+
+def _outside(demand: np.ndarray, lo: np.ndarray, hi: np.ndarray,
+             rtol: float = 1e-9) -> tuple[np.ndarray, np.ndarray]:
+    """``(~inside(demand, 0), ~inside(0, demand))`` of :func:`aeroftc.reconfiguration.limit_use`
+    (the same tolerances), without its ratio arithmetic over the whole time history."""
+    top, bottom, zero_hi, zero_lo = _bounds(lo, hi, rtol)
     if demand.ndim >= 2 and demand.flags.c_contiguous:
         # (…, N, n) compared as (…, N·n) rows against the bounds tiled N times: the same
         # comparisons, with numpy's inner loop N·n long instead of n
@@ -1299,40 +1397,49 @@ def _default_label(failure: Failure, sc: Scenario) -> str:
     return f"{failure.label()} failed, {how}"
 
 
+def _outputs_are_states(model: Aircraft) -> bool:
+    """``y = x``: ``C = I`` (square) and ``D = 0`` — the outputs then share the states' array."""
+    C, D = model.C, model.D
+    m = model.n_states
+    return C.shape == (m, m) and np.array_equal(C, np.eye(m)) and not np.any(D)
+
+
 def _finish(model: Aircraft, case: _Case, raw: dict[str, np.ndarray], time: np.ndarray,
             dt: float, kept: slice = slice(None),
-            use: tuple[LimitUse, ...] | None = None, own_time: bool = True
-            ) -> SimulationResult:
+            use: tuple[LimitUse, ...] | None = None, own_time: bool = True,
+            y_is_x: bool | None = None) -> SimulationResult:
     """The result of one run from its kept histories ``raw``.  The result's ``time`` is a
     read-only copy of ``time``, or with ``own_time=False`` ``time`` itself (made read-only:
-    one grid shared by the runs of a batch)."""
-    lo, hi = (np.asarray(v, float) for v in model.limits_deg)
+    one grid shared by the runs of a batch).  ``y_is_x``: :func:`_outputs_are_states` of
+    ``model`` (computed here when None; a batch computes it once)."""
     if use is None:                                 # at the full rate
+        lo, hi = (np.asarray(v, float) for v in model.limits_deg)
         use = _limit_use(time, raw["demand"], raw["rate_hit"], lo, hi,
                          model.surfaces, dt)
     if kept != slice(None):         # copies: a view would keep the full-rate chunk alive
         raw = {k: v[kept].copy() for k, v in raw.items()}
         time = time[kept]
     x, defl = raw["x"], raw["defl"]
-    C, D = model.C, model.D
-    if C.shape == (x.shape[1],) * 2 and np.array_equal(C, np.eye(x.shape[1])) and \
-            not np.any(D):
+    if y_is_x is None:
+        y_is_x = _outputs_are_states(model)
+    if y_is_x:
         y = x                                          # y = x: share the array
     else:
-        y = x @ C.T + (defl * case.failure.effectiveness) @ D.T
-    arrays = {k: np.ascontiguousarray(v) for k, v in
-              (("x", x), ("y", y), ("pilot", raw["pilot"]), ("fb", raw["fb"]),
-               ("demand", raw["demand"]), ("defl", defl))}
-    for a in arrays.values():
+        y = x @ model.C.T + (defl * case.failure.effectiveness) @ model.D.T
+    arrays = [np.ascontiguousarray(v) for v in
+              (x, y, raw["pilot"], raw["fb"], raw["demand"], defl)]
+    for a in arrays:
         a.setflags(write=False)
     t = time.copy() if own_time else time
     t.setflags(write=False)
-    return SimulationResult(
-        label=case.label, model=model.name, time=t, states=arrays["x"], outputs=arrays["y"],
-        pilot_deg=arrays["pilot"], feedback_deg=arrays["fb"], demand_deg=arrays["demand"],
-        deflection_deg=arrays["defl"], state_names=tuple(model.states),
-        output_names=tuple(model.outputs), surfaces=tuple(model.surfaces),
-        failure=case.failure, H=case.H, limit_use=use, dt=dt)
+    xs, ys, pilot, fb, demand, deflection = arrays
+    # SimulationResult(...) without the setattr per field of its frozen __init__
+    return _frozen(SimulationResult, {
+        "label": case.label, "model": model.name, "time": t, "states": xs, "outputs": ys,
+        "pilot_deg": pilot, "feedback_deg": fb, "demand_deg": demand,
+        "deflection_deg": deflection, "state_names": tuple(model.states),
+        "output_names": tuple(model.outputs), "surfaces": tuple(model.surfaces),
+        "failure": case.failure, "H": case.H, "limit_use": use, "dt": dt})
 
 
 #: Working memory of one chunk of scenarios in :func:`simulate_many`.
