@@ -196,3 +196,30 @@ def test_a_transparent_figure_keeps_its_alpha() -> None:
     assert Image.open(io.BytesIO(ours)).mode == "RGBA"
     assert _same_picture(ours, _plain(twin))
     assert Image.open(io.BytesIO(report_mod._figure_bytes(_log_legend(), "png"))).mode == "RGB"
+
+
+def test_png_pixels_are_given_to_pillow_without_a_mode(monkeypatch: pytest.MonkeyPatch) -> None:
+    """Pillow 11.3 deprecated ``Image.fromarray(obj, mode)`` (a DeprecationWarning, an error
+    under this suite's filterwarnings; 12.0 kept it only where the mode changes the data
+    type): the mode follows from the array's shape and dtype, so none is passed.  Both an
+    opaque (RGB) and a transparent (RGBA) image."""
+    from PIL import Image
+
+    from aeroftc.report._render import _png_bytes
+
+    real = Image.fromarray
+
+    def fromarray(obj: Any, mode: str | None = None) -> Any:
+        if mode is not None:
+            raise AssertionError("fromarray called with a mode (deprecated in Pillow 11.3)")
+        return real(obj)
+
+    monkeypatch.setattr(Image, "fromarray", fromarray)
+    rgba = np.full((3, 4, 4), 255, np.uint8)
+    rgba[0, 0] = (10, 20, 30, 255)
+    for alpha, mode in ((255, "RGB"), (128, "RGBA")):
+        rgba[1, 2, 3] = alpha
+        img = Image.open(io.BytesIO(_png_bytes(rgba)))
+        assert img.mode == mode
+        got = np.asarray(img.convert("RGBA"))
+        assert np.array_equal(got, rgba)

@@ -163,8 +163,9 @@ def _png_bytes(rgba: np.ndarray) -> bytes:
     from PIL import Image
 
     opaque = bool((rgba[..., 3] == 255).all())
-    img = Image.fromarray(np.ascontiguousarray(rgba[..., :3]) if opaque else rgba,
-                          "RGB" if opaque else "RGBA")
+    # the mode follows from the shape (h × w × 3 or 4, uint8): RGB or RGBA.  No mode argument:
+    # Pillow 11.3 deprecated it (a DeprecationWarning; 12.0 kept it for changes of data type)
+    img = Image.fromarray(np.ascontiguousarray(rgba[..., :3]) if opaque else rgba)
     buf = io.BytesIO()
     img.save(buf, format="png", compress_level=_PNG_LEVEL, dpi=(_DPI, _DPI))
     return buf.getvalue()
