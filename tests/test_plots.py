@@ -82,3 +82,26 @@ def test_figures_draw_log_labels_without_mathtext() -> None:
     ticks = ax.get_xticks()
     ours = [t.get_text() for t in ax.get_xticklabels()]
     assert [log_label_text(plain(x)) for x in ticks] == ours
+
+
+def test_a_figure_function_given_an_axes_leaves_the_figures_other_axes_alone() -> None:
+    """With ``ax=``, the plain-text log labels go on the axes the function drew, not on the
+    caller's other axes of the same figure (their formatters are the caller's); and the
+    formatter stays the scale's default: a later ``set_xscale`` replaces it as before."""
+    from matplotlib.ticker import LogFormatterSciNotation, ScalarFormatter
+
+    from aeroftc._log_labels import TextLogFormatter
+
+    rec = aeroftc.reconfigure(aeroftc.airliner(), "stabilizer")
+    fig, (mine, theirs) = plots.new_figure(ncols=2)
+    mine.set_yscale("log")
+    mine.plot([1, 2, 3], [1.0, 10.0, 100.0])
+    before = (mine.xaxis.get_major_formatter(), mine.yaxis.get_major_formatter(),
+              mine.yaxis.get_minor_formatter())
+    assert type(before[1]) is LogFormatterSciNotation
+    assert plots.plot_power_error(rec, ax=theirs) is fig
+    assert (mine.xaxis.get_major_formatter(), mine.yaxis.get_major_formatter(),
+            mine.yaxis.get_minor_formatter()) == before
+    assert isinstance(theirs.xaxis.get_major_formatter(), TextLogFormatter)
+    theirs.set_xscale("linear")
+    assert type(theirs.xaxis.get_major_formatter()) is ScalarFormatter

@@ -9,6 +9,7 @@ imported only when a figure is made.
 from __future__ import annotations
 
 import re
+from collections.abc import Collection
 from typing import Any
 
 import matplotlib as mpl
@@ -72,13 +73,22 @@ class TextLogFormatter(ticker.Formatter):
         return self.inner.get_offset()
 
 
-def text_log_labels(fig: Figure) -> Figure:
+def text_log_labels(fig: Figure, skip: Collection[Any] = ()) -> Figure:
     """Give every log (and symlog) axis of ``fig`` plain-text tick labels; other axes and
-    formatters are left alone.  Returns ``fig``."""
+    formatters, and the axes in ``skip`` (a caller's own, beside those a figure function
+    drew on), are left alone.  The new formatter keeps the place of the scale's default: a
+    later ``set_xscale``/``set_yscale`` replaces it as it would have replaced matplotlib's.
+    Returns ``fig``."""
     for ax in fig.axes:
+        if any(ax is a for a in skip):
+            continue
         for axis in (ax.xaxis, ax.yaxis):
             if type(axis.get_major_formatter()) is ticker.LogFormatterSciNotation:
+                default = axis.isDefault_majfmt
                 axis.set_major_formatter(TextLogFormatter(axis.get_major_formatter()))
+                axis.isDefault_majfmt = default
             if type(axis.get_minor_formatter()) is ticker.LogFormatterSciNotation:
+                default = axis.isDefault_minfmt
                 axis.set_minor_formatter(TextLogFormatter(axis.get_minor_formatter()))
+                axis.isDefault_minfmt = default
     return fig

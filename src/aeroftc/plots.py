@@ -46,20 +46,25 @@ __all__ = ["plot_power_error", "plot_coverage",
 
 _P = ParamSpec("_P")
 
-def _text_log_labels(fig: Figure) -> Figure:
-    """Give every log (and symlog) axis of ``fig`` plain-text tick labels (see
-    :mod:`aeroftc._log_labels`); other axes and formatters are left alone."""
+def _text_log_labels(fig: Figure, skip: Sequence[Axes] = ()) -> Figure:
+    """Give every log (and symlog) axis of ``fig`` but those in ``skip`` plain-text tick
+    labels (see :mod:`aeroftc._log_labels`); other axes and formatters are left alone."""
     from ._log_labels import text_log_labels
 
-    return text_log_labels(fig)
+    return text_log_labels(fig, skip)
 
 
 def _figure(fn: Callable[_P, Figure]) -> Callable[_P, Figure]:
-    """A public figure function: its figure's log-axis labels as plain text."""
+    """A public figure function: the log-axis labels of the axes it made or was given
+    (``ax=``, keyword-only in every one) as plain text; the caller's other axes of that
+    figure keep their formatters."""
 
     @functools.wraps(fn)
     def wrapper(*args: _P.args, **kwargs: _P.kwargs) -> Figure:
-        return _text_log_labels(fn(*args, **kwargs))
+        ax = kwargs.get("ax")
+        others = () if ax is None else \
+            [a for a in _figure_of(cast("Axes", ax)).axes if a is not ax]
+        return _text_log_labels(fn(*args, **kwargs), others)
 
     return wrapper
 
