@@ -105,3 +105,27 @@ def test_a_figure_function_given_an_axes_leaves_the_figures_other_axes_alone() -
     assert isinstance(theirs.xaxis.get_major_formatter(), TextLogFormatter)
     theirs.set_xscale("linear")
     assert type(theirs.xaxis.get_major_formatter()) is ScalarFormatter
+
+
+def test_log_labels_stay_mathtext_under_usetex() -> None:
+    """With ``text.usetex`` the labels go to LaTeX, which has no Unicode superscripts
+    (``⁻``, ``⁴``…: "Unicode character not set up for use with LaTeX", the figure would not
+    draw); matplotlib's own labels (``$\\mathdefault{10^{-4}}$``, which its TeX preamble
+    defines) are kept then.  Without usetex: plain text."""
+    import matplotlib as mpl
+    from matplotlib.figure import Figure
+    from matplotlib.ticker import LogFormatterSciNotation
+
+    from aeroftc._log_labels import text_log_labels
+
+    ax = Figure().add_subplot()
+    ax.set_xscale("log")
+    ax.set_xlim(1e-5, 1e3)
+    text_log_labels(ax.figure)
+    ours = ax.xaxis.get_major_formatter()
+    plain = LogFormatterSciNotation()
+    plain.set_axis(ax.xaxis)
+    for x in (1e-4, 1.0, 100.0):
+        with mpl.rc_context({"text.usetex": True}):
+            assert ours(x) == plain(x) and "$" in ours(x)
+        assert ours(x) == log_label_text(plain(x)) and "$" not in ours(x)

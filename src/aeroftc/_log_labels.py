@@ -44,7 +44,8 @@ def log_label_text(label: str, minus: str = "\u2212") -> str:
 
 
 class TextLogFormatter(ticker.Formatter):
-    """``inner``'s labels through :func:`log_label_text`; everything else is ``inner``'s
+    """``inner``'s labels through :func:`log_label_text` (as they are under ``text.usetex``:
+    LaTeX has no Unicode superscripts); everything else is ``inner``'s
     (which ticks are labelled, the data format, the offset).  Module-level, so a figure
     that uses it pickles (the report's forked build sends figures back pickled)."""
 
@@ -60,8 +61,12 @@ class TextLogFormatter(ticker.Formatter):
         self.inner.set_locs(locs)
 
     def __call__(self, x: float, pos: int | None = None) -> str:
-        return log_label_text(self.inner(x, pos),
-                              "\u2212" if mpl.rcParams["axes.unicode_minus"] else "-")
+        label = self.inner(x, pos)
+        if mpl.rcParams["text.usetex"]:
+            # LaTeX typesets matplotlib's label (its preamble defines \mathdefault) but has
+            # no Unicode superscripts: the figure would not draw
+            return label
+        return log_label_text(label, "\u2212" if mpl.rcParams["axes.unicode_minus"] else "-")
 
     def format_data(self, value: float) -> str:
         return self.inner.format_data(value)
