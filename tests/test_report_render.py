@@ -223,3 +223,18 @@ def test_png_pixels_are_given_to_pillow_without_a_mode(monkeypatch: pytest.Monke
         assert img.mode == mode
         got = np.asarray(img.convert("RGBA"))
         assert np.array_equal(got, rgba)
+
+
+@pytest.mark.parametrize("rc", [{"savefig.transparent": True}, {"savefig.facecolor": "0.2"},
+                                {"savefig.bbox": "tight"}, {"savefig.edgecolor": "red"}])
+def test_a_users_savefig_settings_still_shape_the_png(rc: dict[str, Any]) -> None:
+    """``savefig`` honours the ``savefig.*`` rcParams (a user's matplotlibrc: transparent,
+    another face colour, a tight box); the one-draw PNG is taken only when they are
+    matplotlib's defaults, else the figure is saved by ``savefig`` (after the one layout):
+    the same picture either way."""
+    from matplotlib import rc_context
+
+    with rc_context(rc):
+        ours = report_mod._figure_bytes(_log_legend(), "png")
+        plain = _plain(_log_legend())
+    assert _same_picture(ours, plain)

@@ -130,7 +130,9 @@ def _figure_bytes(fig: Figure, fmt: str) -> bytes:
     again), then the figure is drawn once with no engine, which is put back afterwards, and
     the canvas' pixels are written as PNG (RGB when every pixel is opaque, as a figure
     with a face colour is; zlib level :data:`_PNG_LEVEL`).  The same layout, the same
-    pixels as a plain ``savefig`` (tests/test_report_render.py); the file is smaller.
+    pixels as a plain ``savefig`` (tests/test_report_render.py); the file is smaller.  When
+    the ``savefig.*`` rcParams are not matplotlib's defaults (:func:`_savefig_is_plain`)
+    ``savefig`` writes the file after the one layout, as it honours them.
     """
     buf = io.BytesIO()
     meta = {"Software": None} if fmt == "png" else {"Date": None}
@@ -143,18 +145,38 @@ def _figure_bytes(fig: Figure, fmt: str) -> bytes:
 
     dpi = fig.dpi
     fig.dpi = _DPI              # the layout measured by the renderer the save draws with
+    plain = _savefig_is_plain()
     try:
         engine.execute(fig)     # type: ignore[union-attr]  # engine is a ConstrainedLayoutEngine (checked above)
         with rc_context({"figure.autolayout": False, "figure.constrained_layout.use": False}):
             fig.set_layout_engine(None)   # no engine (not "none", a placeholder savefig lays out)
-        try:
-            canvas.draw()
-            rgba = np.asarray(canvas.buffer_rgba())
-            return _png_bytes(rgba)
-        finally:
-            fig.set_layout_engine(engine)
+        if plain:
+            try:
+                canvas.draw()
+                rgba = np.asarray(canvas.buffer_rgba())
+                return _png_bytes(rgba)
+            finally:
+                fig.set_layout_engine(engine)
     finally:
         fig.dpi = dpi
+    try:    # savefig.* set otherwise (transparent, a face colour, a tight box): savefig's file
+        fig.savefig(buf, format=fmt, dpi=_DPI, metadata=meta)
+    finally:
+        fig.set_layout_engine(engine)
+    return buf.getvalue()
+
+
+def _savefig_is_plain() -> bool:
+    """Whether ``savefig`` would save the canvas as it is drawn: the ``savefig.*`` rcParams
+    that change the picture (``transparent``, ``facecolor``, ``edgecolor``, ``bbox``) are
+    matplotlib's defaults.  Else :func:`_figure_bytes` leaves the file to ``savefig``, which
+    honours them (a user's matplotlibrc)."""
+    import matplotlib as mpl
+
+    rc = mpl.rcParams
+    return (not rc["savefig.transparent"] and rc["savefig.bbox"] in (None, "standard")
+            and all(isinstance(rc[k], str) and rc[k] == "auto"
+                    for k in ("savefig.facecolor", "savefig.edgecolor")))
 
 
 def _png_bytes(rgba: np.ndarray) -> bytes:
