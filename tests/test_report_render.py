@@ -238,3 +238,29 @@ def test_a_users_savefig_settings_still_shape_the_png(rc: dict[str, Any]) -> Non
         ours = report_mod._figure_bytes(_log_legend(), "png")
         plain = _plain(_log_legend())
     assert _same_picture(ours, plain)
+
+
+def test_report_json_of_sections_with_one_id_has_each_key_once(tmp_path: Any) -> None:
+    """A hand-made Report may repeat a section id: report.json is still ``to_dict()``'s
+    (one ``"a"`` member, the last section's, as the dict gives), not one member per section
+    with a repeated key."""
+    import json
+
+    from aeroftc.report._model import Report, Section
+    from aeroftc.report._render import _json_text
+
+    secs = (Section(id="a", title="one", summary="first"),
+            Section(id="a", title="two", summary="second"), Section(id="b", title="three"))
+    rep = Report(title="t", model="m", failed="x", builtin=False, loop=None, sections=secs,
+                 created_utc="now", version="0", seconds=1.0)
+    files = report_mod.write_report(rep, tmp_path / "r")
+    keys: list[list[str]] = []
+
+    def pairs(p: list[tuple[str, Any]]) -> dict[str, Any]:
+        keys.append([k for k, _ in p])
+        return dict(p)
+
+    text = files.json.read_text()
+    assert json.loads(text, object_pairs_hook=pairs) == rep.to_dict()
+    assert all(len(set(k)) == len(k) for k in keys)
+    assert text == _json_text(rep.to_dict()) + "\n"

@@ -108,7 +108,12 @@ def _section_texts(sec: Section) -> dict[str, str]:
 
 def _report_json(report: Report, sections: list[str | None]) -> str:
     """report.json's text: ``_json_text(report.to_dict())``, with the sections' texts
-    given in ``sections`` (by position; None: made here) used as they are."""
+    given in ``sections`` (by position; None: made here) used as they are.  A report whose
+    sections repeat an id (made by hand; build_report's never do) is written from
+    ``to_dict()``: one member per id, as its dict has, not one per section."""
+    ids = [s.id for s in report.sections]
+    if len(set(ids)) != len(ids):
+        return _json_text(report.to_dict())
     head = report._head_dict()
     lines = [f" {json.dumps(k)}: {_json_text(v, ' ')}" for k, v in head.items()]
     members = [f"  {json.dumps(s.id)}: "
