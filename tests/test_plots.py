@@ -129,3 +129,21 @@ def test_log_labels_stay_mathtext_under_usetex() -> None:
         with mpl.rc_context({"text.usetex": True}):
             assert ours(x) == plain(x) and "$" in ours(x)
         assert ours(x) == log_label_text(plain(x)) and "$" not in ours(x)
+
+
+def test_text_log_formatter_keeps_the_log_formatters_api() -> None:
+    """The wrapper answers the wrapped log formatter's own methods and pickles."""
+    import pickle
+
+    from matplotlib.ticker import LogFormatterSciNotation
+
+    from aeroftc._log_labels import TextLogFormatter
+
+    inner = LogFormatterSciNotation()
+    f = TextLogFormatter(inner)
+    f.set_base(2.0)                      # LogFormatter's, not Formatter's
+    assert inner._base == 2.0
+    f.set_label_minor(True)
+    assert inner.labelOnlyBase is True
+    g = pickle.loads(pickle.dumps(f))
+    assert isinstance(g.inner, LogFormatterSciNotation) and g.inner._base == 2.0

@@ -77,6 +77,13 @@ class TextLogFormatter(ticker.Formatter):
     def get_offset(self) -> str:
         return self.inner.get_offset()
 
+    def __getattr__(self, name: str) -> Any:
+        # the wrapped formatter's own API (LogFormatter.set_base, set_label_minor, …); not
+        # for "inner" itself (unpickling asks before it is set)
+        if name == "inner":
+            raise AttributeError(name)
+        return getattr(self.inner, name)
+
 
 def text_log_labels(fig: Figure, skip: Collection[Any] = ()) -> Figure:
     """Give every log (and symlog) axis of ``fig`` plain-text tick labels; other axes and

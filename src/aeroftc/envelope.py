@@ -1179,7 +1179,9 @@ def _sweep(
     if store is not None:
         import xarray as xr
 
-        assert not as_arrays, "the arrays of a sweep in memory only (store=None)"
+        if as_arrays:
+            raise ValueError("_sweep(as_arrays=True) is for a sweep in memory only "
+                             "(store=None)")
         skeleton = _skeleton(alt, spd, speed_name, sets, stored, settings)
         path = Path(store)
         if path.exists():

@@ -267,7 +267,8 @@ def _sigma_max(X: np.ndarray) -> np.ndarray:
 
 
 def _scaled_upper(Mw: np.ndarray, x0: np.ndarray) -> tuple[float, np.ndarray]:
-    """min over D of σ̄(D M D⁻¹) at one frequency (d[0] = 1): descent, then L-BFGS polish."""
+    """min over D of σ̄(D M D⁻¹) at one frequency (d[0] = 1): for 2 × 2 ``M`` in closed
+    form (:func:`_descend` → :func:`_optimal_2x2`), else a descent; then L-BFGS polish."""
     f0, d0 = _descend(Mw[None], np.asarray(x0, dtype=float)[None], iters=300, tol=1e-12)
     best_val, best_d = float(f0[0]), d0[0]
     k = Mw.shape[0]
