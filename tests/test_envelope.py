@@ -83,9 +83,9 @@ def test_serial_sweep_matches_the_analyses_called_directly(serial):
                                                      rec.selected.H, failed=names)
                     dm = aeroftc.disk_margins(loop)
                     assert int(c["stable"]) == int(dm.stable)
-                    # to rounding, not bit for bit: the frequency-response engine may differ
-                    # with what the process has cached for the same system (a stale cache key
-                    # once made a 1-ulp difference; lti._cache_has now checks the system)
+                    # to rounding, not bit for bit (the frequency-response engine once
+                    # depended on what the process had cached: a 1-ulp difference;
+                    # lti._modal_ok no longer asks the cache)
                     assert float(c["disk_margin"]) == pytest.approx(dm.multiloop.alpha,
                                                                     rel=1e-12)
                 con = aeroftc.reconfigure_within_limits(model, names)

@@ -211,11 +211,11 @@ def test_engine_choice_does_not_depend_on_the_cache(monkeypatch):
     stale = (np.zeros((30, 30)), np.zeros((30, 1)), np.zeros((1, 30)))
     lti._FORM_CACHE.clear()
     lti._FORM_CACHE[("modal", id(ss))] = (stale, (None,) * 5)
-    assert not lti._cache_has("modal", ss)
+    assert lti._cache_lookup("modal", ss) is None
     assert (lti._modal_ok(ss, 3), lti._modal_ok(ss, 500)) == uncached
     lti._FORM_CACHE.clear()
     lti._cached_form("modal", ss, lti._modal_form)  # really cached now
-    assert lti._cache_has("modal", ss)
+    assert lti._cache_lookup("modal", ss) is not None
     assert (lti._modal_ok(ss, 3), lti._modal_ok(ss, 500)) == uncached == (False, True)
     np.testing.assert_array_equal(frequency_response_array(ss, w), g0)  # to the last bit
 

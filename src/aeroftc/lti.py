@@ -571,13 +571,6 @@ def _cache_lookup(kind: str, ss: StateSpaceData) -> tuple[Any, ...] | None:
     return None
 
 
-def _cache_has(kind: str, ss: StateSpaceData) -> bool:
-    """Whether :func:`_cached_form` holds ``kind`` for this very system (an entry left by
-    another system at a recycled address does not count: the engine choice must not depend
-    on what ran before in the process)."""
-    return _cache_lookup(kind, ss) is not None
-
-
 def _balance(A: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Exact diagonal similarity scaling by powers of 2 (LAPACK gebal, no permutation).
 
