@@ -79,6 +79,11 @@ _DPI = 110
 _PNG_LEVEL = 3
 
 
+class _JsonText(str):
+    """JSON text already made (at its place's indentation) that :func:`_json_text` writes
+    as it is."""
+
+
 def _json_text(obj: Any, indent: str = "") -> str:
     """``obj`` (plain JSON data) as JSON text: every object's members one per line,
     indented one space a level; a list on one line (numbers, table rows, curves).
@@ -88,6 +93,8 @@ def _json_text(obj: Any, indent: str = "") -> str:
     report's 10⁵ numbers are written several times faster and the file is half as long.
     Non-finite floats are refused (strict JSON), as with ``allow_nan=False``.
     """
+    if isinstance(obj, _JsonText):
+        return str(obj)
     if isinstance(obj, dict) and obj:
         inner = indent + " "
         items = [f"{inner}{json.dumps(str(k))}: {_json_text(v, inner)}" for k, v in obj.items()]
@@ -108,19 +115,11 @@ def _section_texts(sec: Section) -> dict[str, str]:
 
 def _report_json(report: Report, sections: list[str | None]) -> str:
     """report.json's text: ``_json_text(report.to_dict())``, with the sections' texts
-    given in ``sections`` (by position; None: made here) used as they are.  A report whose
-    sections repeat an id (made by hand; build_report's never do) is written from
-    ``to_dict()``: one member per id, as its dict has, not one per section."""
-    ids = [s.id for s in report.sections]
-    if len(set(ids)) != len(ids):
-        return _json_text(report.to_dict())
-    head = report._head_dict()
-    lines = [f" {json.dumps(k)}: {_json_text(v, ' ')}" for k, v in head.items()]
-    members = [f"  {json.dumps(s.id)}: "
-               + (text if text is not None else _json_text(_section_dict(s), "  "))
-               for s, text in zip(report.sections, sections, strict=True)]
-    lines.append(' "sections": ' + ("{\n" + ",\n".join(members) + "\n }" if members else "{}"))
-    return "{\n" + ",\n".join(lines) + "\n}"
+    given in ``sections`` (by position; None: made here) used as they are (one member per
+    id, as in ``to_dict()``: a hand-made report's repeated id keeps its last section)."""
+    members = {s.id: _section_dict(s) if text is None else _JsonText(text)
+               for s, text in zip(report.sections, sections, strict=True)}
+    return _json_text({**report._head_dict(), "sections": members})
 
 
 def _figure_bytes(fig: Figure, fmt: str) -> bytes:
