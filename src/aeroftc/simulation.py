@@ -911,12 +911,7 @@ class _Tally:
         s_idx, j_idx = np.nonzero(live)
         if not s_idx.size:
             return
-        sub = demand[:, s_idx, j_idx]                                 # (T, columns)
-        over, under = ~(sub <= self.top[j_idx]), ~(sub >= self.bottom[j_idx])
-        if zero_lo.any():
-            over |= zero_lo[j_idx]
-        if zero_hi.any():
-            under |= zero_hi[j_idx]
+        over, under = _outside(demand[:, s_idx, j_idx], self.lo[j_idx], self.hi[j_idx])
         if cnt > 0:
             on = over[:cnt] | under[:cnt] if under[:cnt].any() else over[:cnt]
             self.n_on[s_idx, j_idx] += np.add.reduce(on.view(u8), axis=0, dtype=np.int32)
