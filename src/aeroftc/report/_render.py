@@ -75,7 +75,8 @@ def _csv_text(table: ReportTable) -> str:
 _DPI = 110
 
 #: zlib level of the PNG files: 3 compresses the report's figures (opaque, drawn as RGB)
-#: to 7 % less than matplotlib's RGBA at level 6, in 60 % of the time.
+#: to about 6 % less than matplotlib's RGBA at level 6 (benchmarks/bench_figures.py prints
+#: both sizes), in about 60 % of the encoding time.
 _PNG_LEVEL = 3
 
 
