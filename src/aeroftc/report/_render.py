@@ -76,7 +76,7 @@ _DPI = 110
 
 #: zlib level of the PNG files: 3 compresses the report's figures (opaque, drawn as RGB)
 #: to about 6 % less than matplotlib's RGBA at level 6 (benchmarks/bench_figures.py prints
-#: both sizes), in about 60 % of the encoding time.
+#: both sizes), and faster to encode.
 _PNG_LEVEL = 3
 
 
